@@ -1,0 +1,177 @@
+"""The ``ocsuite`` command: list, run, report.
+
+Bad input (a file, a key or an argument) ends the command with one line on stderr
+naming what was wrong and what was expected, exit status 2, before anything is
+written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import sys
+from pathlib import Path
+
+from problems.errors import InputError
+
+DEFAULT_RESULTS = Path("results") / "runs"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _names(values: list[str] | None) -> list[str]:
+    return [n.strip() for v in values or [] for n in v.split(",") if n.strip()]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="ocsuite", description="Benchmark suite for optimal-control problems from robotics papers.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sub.add_parser("list", help="problems, instances, backends and smoothers, and whether each is installed")
+
+    run = sub.add_parser("run", help="run a suite (default: smoke) or instance files")
+    run.add_argument("--suite", help="suite name under benchmarks/ or a suite .toml path (default: smoke)")
+    run.add_argument("--problem-file", action="append", metavar="FILE", help="run the instances of this file (repeatable)")
+    run.add_argument("--problem", action="append", help="only these problems (comma list, repeatable)")
+    run.add_argument("--instance", action="append", help="only instances matching these glob patterns")
+    run.add_argument("--backend", action="append", help="only these backends")
+    run.add_argument("--settings", action="append", help="only these settings profiles (default, high_accuracy)")
+    run.add_argument("--smoother", action="append", help="only these smoothers")
+    run.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    run.add_argument("--repeats", type=int, help="repeats per case (overrides the suite)")
+    run.add_argument("--timeout", type=float, help="per-case time limit in seconds (overrides the suite)")
+    run.add_argument("--out", type=Path, help=f"run directory (default {DEFAULT_RESULTS}/<run_id>)")
+    run.add_argument("--resume", type=Path, metavar="DIR", help="finish the run in DIR: run only its missing cases")
+
+    report = sub.add_parser("report", help="Markdown summary of a stored run")
+    report.add_argument("run_dir", type=Path)
+    report.add_argument("--out", type=Path, help="directory for report.md (default: the run directory)")
+    return parser
+
+
+def cmd_list() -> int:
+    import solvers
+    from problems import get_problem, problem_names
+    from problems.instances import bundled_instance_files, load_instance_file
+
+    print("problems and bundled instances:")
+    for path in bundled_instance_files():
+        instances = load_instance_file(path)
+        print(f"  {path.name}: {len(instances)} instances")
+        for inst in instances:
+            forms = ",".join(get_problem(inst.problem).formulations(inst))
+            print(f"    {inst.problem}  {inst.name}  [{forms}]")
+    print("known problems: " + ", ".join(problem_names()))
+    print("backends:")
+    for name, backend in sorted(solvers.backends().items()):
+        state = "available" if backend.available() else "not installed"
+        print(f"  {name:22s} kinds={','.join(backend.kinds):10s} {state}")
+    print("smoothers:")
+    for name, smoother in sorted(solvers.smoother_registry().items()):
+        print(f"  {name:22s} {'available' if smoother.available() else 'not installed'}")
+    return 0
+
+
+def _progress_bar(total: int):
+    if not sys.stderr.isatty():
+        return None, None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="case", file=sys.stderr)
+
+    def update(row: dict) -> None:
+        bar.update(1)
+        bar.set_postfix_str(f"{row['backend']} {row['status']}", refresh=False)
+
+    return bar, update
+
+
+def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
+    import solvers
+    from benchmarks import environment
+    from benchmarks.report import write_report
+    from benchmarks.runner import configure_log, run_local
+    from benchmarks.store import RunStore
+    from benchmarks.suite import DEFAULT_SUITE, Selection, plan_problem_files, plan_suite
+
+    if args.jobs < 1:
+        raise InputError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
+    if args.repeats is not None and args.repeats < 1:
+        raise InputError(f"--repeats: expected a whole number >= 1, got {args.repeats}")
+    if args.timeout is not None and not args.timeout > 0:
+        raise InputError(f"--timeout: expected a positive number of seconds, got {args.timeout}")
+
+    if args.resume:
+        if args.suite or args.problem_file or args.out:
+            raise InputError("--resume: expected no --suite, --problem-file or --out with it (the run directory fixes them)")
+        store = RunStore.open(args.resume)
+        done = store.done_case_ids()
+        cases = [c for c in store.cases() if c["case_id"] not in done]
+        resumed = store.run_info().get("resumed", [])
+        store.update_run_info(resumed=resumed + [_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")])
+        workers = args.jobs
+    else:
+        if args.suite and args.problem_file:
+            raise InputError("--problem-file: expected either --suite or --problem-file, not both")
+        sel = Selection(
+            problems=_names(args.problem), instances=_names(args.instance),
+            backends=_names(args.backend), settings=_names(args.settings),
+            smoothers=_names(args.smoother), repeats=args.repeats, timeout_s=args.timeout,
+        )
+        plan = (plan_problem_files(args.problem_file, sel) if args.problem_file
+                else plan_suite(args.suite or DEFAULT_SUITE, sel))
+        run_id = environment.new_run_id()
+        workers = args.jobs
+        for case in plan.cases:
+            case.update(run_id=run_id, executor="local", workers=workers)
+        threads = environment.pin_threads()
+        info = environment.describe(run_id, ["ocsuite", *argv], plan.suite, plan.fingerprint(), "local", workers)
+        info["threads"] = threads
+        info["plugins"] = solvers.plugins()
+        store = RunStore.create(args.out or DEFAULT_RESULTS / run_id, plan.cases, info)
+        cases = plan.cases
+
+    environment.pin_threads()
+    handler = configure_log(store.dir)
+    bar, update = _progress_bar(len(cases))
+    try:
+        stats = run_local(cases, store, jobs=workers, plugins=store.run_info().get("plugins", []), progress=update)
+    finally:
+        store.close()
+        if bar is not None:
+            bar.close()
+        handler.close()
+    report = write_report(store.dir)
+    counts = ", ".join(f"{k} {v}" for k, v in sorted(stats.statuses.items())) or "nothing left to run"
+    print(f"{store.dir}: {stats.cases} cases ({counts}); report {report}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from benchmarks.report import write_report
+
+    path = write_report(args.run_dir, args.out)
+    print(path.read_text(), end="")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "list":
+            return cmd_list()
+        if args.command == "run":
+            return cmd_run(args, argv)
+        return cmd_report(args)
+    except InputError as err:
+        print(f"ocsuite: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,90 @@
+"""Markdown summary of a stored run: one section per problem.
+
+Per backend and settings profile: cases, success rate, median solve time and the
+failures by status; per instance: the best and the median objective over the
+successful rows (in the sense of the problem's criterion). Output is a pure
+function of the rows, so the same run gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pandas as pd
+
+from benchmarks.store import load_results
+from solvers.base import STATUSES
+
+
+def _fmt(value, digits: int = 4) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def backend_table(frame: pd.DataFrame) -> str:
+    rows = []
+    for (backend, settings), group in frame.groupby(["backend", "settings"], sort=True):
+        failures = group.loc[~group["success"], "status"].value_counts()
+        ok_verified_false = int(((group["status"].isin(["optimal", "feasible"])) & ~group["verified"]).sum())
+        failure_text = ", ".join(f"{s} {int(failures[s])}" for s in STATUSES if s in failures) or "-"
+        if ok_verified_false:
+            failure_text += f" (of which {ok_verified_false} reported solved but failed verification)"
+        solve = group.loc[group["status"] != "unavailable", "solve_time_s"].dropna()
+        rows.append([
+            backend, settings, str(len(group)), f"{100.0 * group['success'].mean():.1f}%",
+            _fmt(solve.median() * 1e3 if len(solve) else math.nan),
+            _fmt(group.loc[group["success"], "solve_time_s"].min() * 1e3 if group["success"].any() else math.nan),
+            failure_text,
+        ])
+    return _table(["backend", "settings", "cases", "success", "median solve (ms)", "min solve (ms)", "failures by status"], rows)
+
+
+def instance_table(frame: pd.DataFrame) -> str:
+    rows = []
+    for instance, group in frame.groupby("instance", sort=True):
+        sense = group["objective_sense"].dropna()
+        sense = sense.iloc[0] if len(sense) else "min"
+        ok = group[group["success"]]
+        if len(ok):
+            best_index = ok["objective"].idxmax() if sense == "max" else ok["objective"].idxmin()
+            best = ok.loc[best_index]
+            best_text = f"{_fmt(float(best['objective']), 6)} ({best['backend']}, {best['formulation']})"
+            median = _fmt(float(ok["objective"].median()), 6)
+        else:
+            best_text, median = "-", "-"
+        rows.append([instance, sense, f"{len(ok)}/{len(group)}", best_text, median])
+    return _table(["instance", "sense", "successful rows", "best objective (backend, formulation)", "median objective"], rows)
+
+
+def render(frame: pd.DataFrame, info: dict) -> str:
+    parts = [f"# Run {info.get('run_id', '?')}: suite {info.get('suite', '?')}", ""]
+    parts.append(f"{len(frame)} rows; commit {info.get('git_commit') or 'unknown'}"
+                 f"{' (dirty)' if info.get('git_dirty') else ''}; {info.get('cpu_model', '?')}, "
+                 f"{info.get('cores', '?')} cores; executor {info.get('executor', '?')} with "
+                 f"{info.get('workers', '?')} workers.")
+    parts.append("")
+    parts.append("Success = status optimal or feasible and verified by the problem's own model. "
+                 "Times are the solve alone (build apart), medians over rows.")
+    for problem, group in frame.groupby("problem", sort=True):
+        parts += ["", f"## {problem}", "", "### Backends", "", backend_table(group), "",
+                  "### Instances", "", instance_table(group)]
+    return "\n".join(parts) + "\n"
+
+
+def write_report(run_dir: Path, out: Path | None = None) -> Path:
+    frame, info = load_results(run_dir)
+    out_dir = Path(out) if out else Path(run_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / "report.md"
+    path.write_text(render(frame, info))
+    return path

@@ -1,0 +1,198 @@
+"""The local executor: cases run in worker processes with a hard per-case timeout.
+
+A worker that does not answer within the case's ``timeout_s`` is killed and replaced
+(row status ``timeout``); a worker that dies (a segfault, an abort) gives a
+``crashed`` row; the run goes on either way. Cases that share a built solver are
+sent to the same worker where possible, so build and warm-up happen once.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+import sys
+import time
+from collections import OrderedDict, deque
+from dataclasses import dataclass, field
+from multiprocessing.connection import wait
+from pathlib import Path
+from typing import Callable
+
+from benchmarks.store import RunStore
+from benchmarks.worker import base_row
+
+log = logging.getLogger("ocsuite")
+
+
+def _worker_main(conn, plugins: list[str], output_path: str | None) -> None:
+    if output_path:
+        # solver libraries print from C; keep that out of the terminal and the pipe
+        fd = os.open(output_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        os.dup2(fd, 1)
+        os.dup2(fd, 2)
+        os.close(fd)
+    import solvers
+    from benchmarks.worker import Cache, run_case
+
+    solvers.load_plugins(plugins)
+    cache = Cache()
+    while True:
+        try:
+            case = conn.recv()
+        except (EOFError, OSError):
+            return
+        if case is None:
+            return
+        conn.send(run_case(case, cache))
+
+
+def affinity_key(case: dict) -> tuple:
+    """Cases with equal keys most likely share one built solver."""
+    return (case["problem"], case["instance"]["source"], case["formulation"],
+            case["backend"], case["settings"])
+
+
+class _Worker:
+    def __init__(self, ctx, plugins: list[str], output_path: str | None):
+        self.conn, child = ctx.Pipe()
+        self.process = ctx.Process(target=_worker_main, args=(child, plugins, output_path), daemon=True)
+        self.process.start()
+        child.close()
+        self.case: dict | None = None
+        self.sent_at = 0.0
+        self.key: tuple | None = None
+
+    def send(self, case: dict) -> None:
+        self.case, self.sent_at, self.key = case, time.perf_counter(), affinity_key(case)
+        self.conn.send(case)
+
+    def kill(self) -> None:
+        if self.process.is_alive():
+            self.process.kill()
+        self.process.join(5)
+        self.conn.close()
+
+    def stop(self) -> None:
+        try:
+            self.conn.send(None)
+        except (OSError, BrokenPipeError):
+            pass
+        self.process.join(2)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join(2)
+        self.conn.close()
+
+
+@dataclass
+class RunStats:
+    cases: int = 0
+    overhead_s: list[float] = field(default_factory=list)
+    statuses: dict = field(default_factory=dict)
+
+
+class _Queue:
+    """Pending cases grouped by affinity key, in plan order."""
+
+    def __init__(self, cases: list[dict]):
+        self.groups: OrderedDict[tuple, deque] = OrderedDict()
+        for case in cases:
+            self.groups.setdefault(affinity_key(case), deque()).append(case)
+
+    def __bool__(self) -> bool:
+        return bool(self.groups)
+
+    def take(self, preferred: tuple | None) -> dict:
+        key = preferred if preferred in self.groups else next(iter(self.groups))
+        group = self.groups[key]
+        case = group.popleft()
+        if not group:
+            del self.groups[key]
+        return case
+
+
+def _context():
+    if sys.platform.startswith("linux"):
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(["benchmarks.worker"])
+        return ctx
+    return mp.get_context("spawn")
+
+
+def run_local(cases: list[dict], store: RunStore, jobs: int = 1, plugins: list[str] | None = None,
+              progress: Callable[[dict], None] | None = None) -> RunStats:
+    """Run ``cases`` on ``jobs`` worker processes, appending each row to ``store``."""
+    stats = RunStats()
+    if not cases:
+        return stats
+    ctx = _context()
+    output = str(store.dir / "solver-output.log")
+    plugins = list(plugins or [])
+    queue = _Queue(cases)
+    workers = [_Worker(ctx, plugins, output) for _ in range(max(1, min(jobs, len(cases))))]
+
+    def finish(worker: _Worker, row: dict) -> None:
+        store.append(row)
+        stats.cases += 1
+        stats.statuses[row["status"]] = stats.statuses.get(row["status"], 0) + 1
+        elapsed = time.perf_counter() - worker.sent_at
+        if row.get("wall_time_s") is not None and row["status"] not in ("timeout", "crashed"):
+            stats.overhead_s.append(elapsed - row["wall_time_s"])
+        log.info("%s: %s (solve %.3g s)", row["case_id"], row["status"], row.get("solve_time_s") or float("nan"))
+        worker.case = None
+        if progress:
+            progress(row)
+
+    def failed_row(worker: _Worker, status: str, message: str) -> dict:
+        row = base_row(worker.case)
+        row.update(status=status, message=message, wall_time_s=time.perf_counter() - worker.sent_at)
+        return row
+
+    try:
+        while queue or any(w.case is not None for w in workers):
+            for worker in workers:
+                if worker.case is None and queue:
+                    worker.send(queue.take(worker.key))
+            busy = [w for w in workers if w.case is not None]
+            now = time.perf_counter()
+            deadline = min(w.sent_at + w.case["timeout_s"] for w in busy)
+            ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy],
+                         timeout=max(0.0, deadline - now))
+            for index, worker in enumerate(workers):
+                if worker.case is None:
+                    continue
+                if worker.conn in ready:
+                    try:
+                        row = worker.conn.recv()
+                    except (EOFError, OSError):
+                        row = None
+                    if row is not None:
+                        finish(worker, row)
+                        continue
+                if worker.process.sentinel in ready or not worker.process.is_alive():
+                    worker.process.join(1)
+                    code = worker.process.exitcode
+                    row = failed_row(worker, "crashed", f"worker process died (exit code {code})")
+                elif time.perf_counter() >= worker.sent_at + worker.case["timeout_s"]:
+                    row = failed_row(worker, "timeout", f"no answer within {worker.case['timeout_s']:g} s; worker killed")
+                else:
+                    continue
+                worker.kill()
+                finish(worker, row)
+                workers[index] = _Worker(ctx, plugins, output)
+    finally:
+        for worker in workers:
+            if worker.case is None:
+                worker.stop()
+            else:
+                worker.kill()
+    return stats
+
+
+def configure_log(directory: Path) -> logging.Handler:
+    handler = logging.FileHandler(directory / "run.log")
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    return handler

@@ -1,0 +1,155 @@
+"""The result store: one directory per run.
+
+``rows.jsonl`` gets one line per finished case, flushed as soon as the case ends, so
+a run killed at any moment keeps every finished case; ``results.parquet`` and
+``results.csv`` are rewritten atomically from it (at most once a second while the
+run goes, and at the end). ``cases.json`` holds the planned matrix so that
+``--resume`` runs exactly the missing cases, and ``run.json`` the environment.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from benchmarks.worker import CORE_COLUMNS, EXTRA_COLUMNS
+from problems.errors import InputError
+
+
+def _json_default(value):
+    if hasattr(value, "item"):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def _clean(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None if math.isnan(value) else value
+    return value
+
+
+def write_json_atomic(path: Path, doc) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(doc, indent=2, sort_keys=True, default=_json_default) + "\n")
+    os.replace(tmp, path)
+
+
+def rows_to_frame(rows: list[dict]) -> pd.DataFrame:
+    frame = pd.DataFrame(rows)
+    metrics = sorted(c for c in frame.columns if c.startswith("metric_"))
+    others = sorted(c for c in frame.columns if c not in CORE_COLUMNS + EXTRA_COLUMNS and c not in metrics)
+    columns = [c for c in CORE_COLUMNS + EXTRA_COLUMNS if c in frame.columns] + others + metrics
+    frame = frame.reindex(columns=columns)
+    for col in ("verified", "success"):
+        if col in frame:
+            frame[col] = frame[col].astype(bool)
+    return frame
+
+
+class RunStore:
+    def __init__(self, directory: Path):
+        self.dir = Path(directory)
+        self.rows_path = self.dir / "rows.jsonl"
+        self._fh = None
+        self._last_snapshot = 0.0
+        self._rows: list[dict] = []
+
+    # -- creation and reopening ---------------------------------------------------------
+    @classmethod
+    def create(cls, directory: Path, cases: list[dict], run_info: dict) -> "RunStore":
+        directory = Path(directory)
+        if (directory / "cases.json").exists():
+            raise InputError(f"--out: {directory} already holds a run (use --resume {directory} to finish it)")
+        directory.mkdir(parents=True, exist_ok=True)
+        store = cls(directory)
+        write_json_atomic(directory / "cases.json", cases)
+        write_json_atomic(directory / "run.json", run_info)
+        store.rows_path.touch()
+        return store
+
+    @classmethod
+    def open(cls, directory: Path) -> "RunStore":
+        directory = Path(directory)
+        if not (directory / "cases.json").is_file() or not (directory / "run.json").is_file():
+            raise InputError(f"--resume: {directory} is not a run directory (no cases.json and run.json)")
+        store = cls(directory)
+        store._rows = store._read_rows(truncate=True)
+        return store
+
+    def cases(self) -> list[dict]:
+        return json.loads((self.dir / "cases.json").read_text())
+
+    def run_info(self) -> dict:
+        return json.loads((self.dir / "run.json").read_text())
+
+    def update_run_info(self, **changes) -> None:
+        info = self.run_info()
+        info.update(changes)
+        write_json_atomic(self.dir / "run.json", info)
+
+    def _read_rows(self, truncate: bool = False) -> list[dict]:
+        if not self.rows_path.exists():
+            return []
+        data = self.rows_path.read_bytes()
+        rows, good = [], 0
+        for line in data.splitlines(keepends=True):
+            if not line.endswith(b"\n"):
+                break  # a line cut off by a kill
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError:
+                break
+            good += len(line)
+        if truncate and good < len(data):
+            with self.rows_path.open("r+b") as fh:
+                fh.truncate(good)
+        return rows
+
+    # -- writing -----------------------------------------------------------------------------
+    def done_case_ids(self) -> set[str]:
+        return {row["case_id"] for row in self._rows}
+
+    def append(self, row: dict) -> None:
+        if self._fh is None:
+            self._fh = self.rows_path.open("a", encoding="utf-8")
+        clean = {k: _clean(v) for k, v in row.items()}
+        self._fh.write(json.dumps(clean, default=_json_default) + "\n")
+        self._fh.flush()
+        self._rows.append(clean)
+        if time.monotonic() - self._last_snapshot > 1.0:
+            self.snapshot()
+
+    def snapshot(self) -> None:
+        """Rewrite results.parquet and results.csv from every row so far (atomically)."""
+        self._last_snapshot = time.monotonic()
+        if not self._rows:
+            return
+        frame = rows_to_frame(self._rows)
+        for name, writer in (("results.parquet", lambda p: frame.to_parquet(p, index=False)),
+                             ("results.csv", lambda p: frame.to_csv(p, index=False))):
+            tmp = self.dir / (name + ".tmp")
+            writer(tmp)
+            os.replace(tmp, self.dir / name)
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+        self.snapshot()
+
+
+def load_results(directory: Path) -> tuple[pd.DataFrame, dict]:
+    """Rows of a run (from rows.jsonl, the complete record) and its run.json."""
+    directory = Path(directory)
+    if not (directory / "run.json").is_file():
+        raise InputError(f"{directory}: not a run directory (no run.json)")
+    store = RunStore(directory)
+    rows = store._read_rows()
+    if not rows:
+        raise InputError(f"{directory}: the run has no finished case yet")
+    return rows_to_frame(rows), store.run_info()

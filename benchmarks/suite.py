@@ -1,0 +1,220 @@
+"""Suite files and the case matrix.
+
+A suite (``benchmarks/<name>.toml``) lists entries; each entry names an instance file
+and the backends, settings profiles and smoothers to pair with its instances. The
+matrix is instance x formulation x backend x settings x smoother x repeat, keeping
+only backends whose kinds accept the formulation and smoothers that accept the
+problem's motion. Everything is checked before a case runs.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import hashlib
+import zlib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import solvers
+from problems import get_problem
+from problems.errors import InputError
+from problems.instances import (INSTANCE_DIR, Instance, load_instance_file, read_toml,
+                                validate)
+from solvers.base import SETTINGS
+
+SUITE_DIR = Path(__file__).resolve().parent
+DEFAULT_SUITE = "smoke"
+MOTION_KIND = "point-to-point"
+
+_names = {"type": "array", "minItems": 1, "items": {"type": "string", "minLength": 1}}
+SUITE_SCHEMA = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["name", "entry"],
+    "properties": {
+        "name": {"type": "string", "minLength": 1},
+        "description": {"type": "string"},
+        "repeats": {"type": "integer", "minimum": 1},
+        "timeout_s": {"type": "number", "exclusiveMinimum": 0},
+        "seed": {"type": "integer", "minimum": 0},
+        "entry": {"type": "array", "minItems": 1, "items": {
+            "type": "object",
+            "additionalProperties": False,
+            "required": ["problem_file"],
+            "properties": {
+                "problem_file": {"type": "string", "minLength": 1},
+                "instances": _names,
+                "formulations": _names,
+                "backends": _names,
+                "settings": {"type": "array", "minItems": 1, "items": {"enum": list(SETTINGS)}},
+                "smoothers": _names,
+            },
+        }},
+    },
+}
+
+
+@dataclass
+class Selection:
+    """Command-line filters and overrides applied on top of a suite."""
+
+    problems: list[str] = field(default_factory=list)
+    instances: list[str] = field(default_factory=list)
+    backends: list[str] = field(default_factory=list)
+    settings: list[str] = field(default_factory=list)
+    smoothers: list[str] = field(default_factory=list)
+    repeats: int | None = None
+    timeout_s: float | None = None
+
+
+def resolve_suite(name_or_path: str) -> Path:
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise InputError(f"{path}: suite file not found")
+        return path
+    bundled = SUITE_DIR / f"{name_or_path}.toml"
+    if not bundled.is_file():
+        known = ", ".join(sorted(p.stem for p in SUITE_DIR.glob("*.toml")))
+        raise InputError(f"--suite: unknown suite {name_or_path!r} (expected one of: {known}, or a .toml path)")
+    return bundled
+
+
+def resolve_problem_file(value: str, base: Path) -> Path:
+    """Relative to the suite file, else a bundled instance file under problems/."""
+    path = Path(value)
+    if path.is_absolute() or (base / path).is_file():
+        return path if path.is_absolute() else base / path
+    return INSTANCE_DIR / path
+
+
+def _check_names(where: str, names: list[str], known: list[str], what: str) -> None:
+    for name in names:
+        if name not in known:
+            raise InputError(f"{where}: unknown {what} {name!r} (expected one of: {', '.join(known)})")
+
+
+def check_selection(sel: Selection) -> None:
+    from problems import problem_names
+
+    _check_names("--backend", sel.backends, sorted(solvers.backends()), "backend")
+    _check_names("--smoother", sel.smoothers, sorted(solvers.smoother_registry()), "smoother")
+    _check_names("--settings", sel.settings, list(SETTINGS), "settings profile")
+    _check_names("--problem", sel.problems, problem_names(), "problem")
+
+
+def case_id(problem: str, instance: str, formulation: str, backend: str, settings: str,
+            smoother: str, repeat: int) -> str:
+    return f"{problem}|{instance}|{formulation}|{backend}|{settings}|{smoother}|{repeat}"
+
+
+def _seed(base: int, cid: str) -> int:
+    return (zlib.crc32(cid.encode()) ^ base) & 0x7FFFFFFF
+
+
+def expand_entry(problem_path: Path, instances: list[Instance], entry: dict, sel: Selection,
+                 suite: str, repeats: int, timeout_s: float, seed: int, where: str) -> list[dict]:
+    all_backends = sorted(solvers.backends())
+    all_smoothers = sorted(solvers.smoother_registry())
+    backend_names = entry.get("backends", all_backends)
+    smoother_names = entry.get("smoothers", all_smoothers)
+    _check_names(f"{where}.backends", backend_names, all_backends, "backend")
+    _check_names(f"{where}.smoothers", smoother_names, all_smoothers, "smoother")
+    settings = entry.get("settings", ["default"])
+    if sel.backends:
+        backend_names = [b for b in backend_names if b in sel.backends]
+    if sel.smoothers:
+        smoother_names = [s for s in smoother_names if s in sel.smoothers]
+    if sel.settings:
+        settings = [s for s in settings if s in sel.settings]
+    patterns = entry.get("instances", ["*"])
+    cases = []
+    for inst in instances:
+        if sel.problems and inst.problem not in sel.problems:
+            continue
+        if not any(fnmatch.fnmatchcase(inst.name, p) for p in patterns):
+            continue
+        if sel.instances and not any(fnmatch.fnmatchcase(inst.name, p) for p in sel.instances):
+            continue
+        problem = get_problem(inst.problem)
+        wanted = entry.get("formulations")
+        for formulation in problem.formulations(inst):
+            if wanted and formulation not in wanted:
+                continue
+            kind = problem.formulation_kind(formulation)
+            for backend in backend_names:
+                if kind not in solvers.get_backend(backend).kinds:
+                    continue
+                for setting in settings:
+                    for smoother in smoother_names:
+                        if MOTION_KIND not in solvers.get_smoother(smoother).kinds:
+                            continue
+                        for repeat in range(repeats):
+                            cid = case_id(inst.problem, inst.name, formulation, backend, setting, smoother, repeat)
+                            cases.append({
+                                "case_id": cid, "suite": suite, "problem": inst.problem,
+                                "instance": asdict(inst), "formulation": formulation,
+                                "backend": backend, "settings": setting, "smoother": smoother,
+                                "repeat": repeat, "seed": _seed(seed, cid), "timeout_s": timeout_s,
+                            })
+    return cases
+
+
+@dataclass
+class Plan:
+    suite: str
+    cases: list[dict]
+    files: list[Path]
+
+    def fingerprint(self) -> str:
+        digest = hashlib.sha256()
+        for path in self.files:
+            digest.update(path.read_bytes())
+        return digest.hexdigest()
+
+
+def plan_suite(suite_ref: str, sel: Selection) -> Plan:
+    check_selection(sel)
+    path = resolve_suite(suite_ref)
+    doc = read_toml(path)
+    validate(doc, SUITE_SCHEMA, path)
+    repeats = sel.repeats or doc.get("repeats", 1)
+    timeout_s = sel.timeout_s or doc.get("timeout_s", 60.0)
+    files = [path]
+    cases: list[dict] = []
+    for index, entry in enumerate(doc["entry"]):
+        where = f"{path}: entry[{index}]"
+        problem_path = resolve_problem_file(entry["problem_file"], path.parent)
+        if not problem_path.is_file():
+            raise InputError(f"{where}.problem_file: file not found: {entry['problem_file']}")
+        files.append(problem_path)
+        instances = load_instance_file(problem_path)
+        cases += expand_entry(problem_path, instances, entry, sel, doc["name"], repeats,
+                              timeout_s, doc.get("seed", 0), where)
+    return Plan(doc["name"], _unique(cases, path), files)
+
+
+def plan_problem_files(paths: list[str], sel: Selection) -> Plan:
+    """Every instance of user-written instance files, with all compatible backends."""
+    check_selection(sel)
+    cases: list[dict] = []
+    files = []
+    for value in paths:
+        path = Path(value)
+        instances = load_instance_file(path)
+        files.append(path)
+        cases += expand_entry(path, instances, {}, sel, "problem-file", sel.repeats or 1,
+                              sel.timeout_s or 60.0, 0, str(path))
+    return Plan("problem-file", _unique(cases, files[0] if files else Path(".")), files)
+
+
+def _unique(cases: list[dict], where: Path) -> list[dict]:
+    seen: set[str] = set()
+    out = []
+    for case in cases:
+        if case["case_id"] not in seen:
+            seen.add(case["case_id"])
+            out.append(case)
+    if not out:
+        raise InputError(f"{where}: the selection matches no case (check --problem, --instance, --backend, --settings, --smoother)")
+    return out

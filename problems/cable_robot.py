@@ -1,0 +1,215 @@
+"""Planar elastic mobile cable robot (seed 000, Section II).
+
+Three cables, each in series with a linear spring, pull a point-mass end-effector
+``x_e``. On side ``i`` of an equilateral triangle of tracks two sliders travel:
+``l_i1`` holds the cable end and ``l_i2`` carries the idler pulley ``b_i`` from
+which the cable runs straight to the end-effector.
+
+Conventions (DESIGN.md 4.1): units mm, N, N/mm; the triangle is centred at the
+origin with vertices V1, V2, V3 at polar angles 210, 330 and 90 degrees; side i
+runs from V_i to V_{i+1} with unit direction e_i; sliders are an array ``l`` of
+shape (3, 2), row i = (l_i1, l_i2) measured from V_i along e_i.
+
+The cable kernels (:func:`cable_state`, :func:`stiffness_entries`) are written
+with elementwise arithmetic and an injected ``sqrt`` so that the same equations
+serve the numeric model here and the CasADi formulations of the problems.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+PAPER_SIDE_DISTANCE_MM = 254.0
+PAPER_SLIDER_RANGE_MM = (40.0, 320.0)
+PAPER_REST_LENGTH_MM = (700.0, 700.0, 690.0)
+PAPER_SPRING_RATE_N_PER_MM = (0.046, 0.055, 0.088)
+PAPER_MAX_EXTENSION_MM = 100.0
+VERTEX_ANGLES_DEG = (210.0, 330.0, 90.0)
+
+
+def cable_state(pulley_x, pulley_y, x_e, y_e, l1, l2, rest_length, spring_rate, sqrt: Callable):
+    """Per-cable geometry and tension, elementwise over cables.
+
+    Returns ``(d, u_x, u_y, delta, f)``:
+    d_i = |b_i - x_e|, u_i = (b_i - x_e)/d_i (unit vector towards the pulley),
+    rho_i = l_i1 + l_i2 + d_i (eq. 4), delta_i = rho_i - l0_i and f_i = k_i delta_i (eq. 3).
+    """
+    dx = pulley_x - x_e
+    dy = pulley_y - y_e
+    d = sqrt(dx * dx + dy * dy)
+    delta = l1 + l2 + d - rest_length
+    return d, dx / d, dy / d, delta, spring_rate * delta
+
+
+def stiffness_entries(d, u_x, u_y, f, spring_rate):
+    """Per-cable contributions (K_xx, K_xy, K_yy) to the stiffness of eq. 6.
+
+    K = sum_i k_i u_i u_i^T + (f_i / d_i)(I - u_i u_i^T): the elastic term P K_s P^T
+    plus the geometric term -dP/dx_e f of eq. 6 written per cable.
+    """
+    g = f / d
+    return (
+        spring_rate * u_x * u_x + g * (1.0 - u_x * u_x),
+        (spring_rate - g) * u_x * u_y,
+        spring_rate * u_y * u_y + g * (1.0 - u_y * u_y),
+    )
+
+
+def _as_array(value: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a numeric array of shape {shape}") from None
+    if arr.shape != shape:
+        raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: expected finite values")
+    return arr
+
+
+@dataclass(frozen=True)
+class CableRobot:
+    """Geometry and springs of the elastic mobile cable robot (Section IV-B)."""
+
+    side_distance: float
+    rest_lengths: np.ndarray
+    spring_rates: np.ndarray
+    slider_range: tuple[float, float]
+    max_extension: float
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.side_distance) and self.side_distance > 0):
+            raise ValueError("side_distance: expected a positive finite length")
+        object.__setattr__(self, "rest_lengths", _as_array(self.rest_lengths, "rest_lengths", (3,)))
+        object.__setattr__(self, "spring_rates", _as_array(self.spring_rates, "spring_rates", (3,)))
+        lo, hi = _as_array(self.slider_range, "slider_range", (2,))
+        if not lo < hi:
+            raise ValueError("slider_range: expected [min, max] with min < max")
+        object.__setattr__(self, "slider_range", (float(lo), float(hi)))
+        if np.any(self.rest_lengths <= 0):
+            raise ValueError("rest_lengths: expected positive lengths")
+        if np.any(self.spring_rates <= 0):
+            raise ValueError("spring_rates: expected positive spring rates")
+        if not (np.isfinite(self.max_extension) and self.max_extension > 0):
+            raise ValueError("max_extension: expected a positive finite length")
+
+    @classmethod
+    def from_paper(cls) -> "CableRobot":
+        """The robot of Section IV-B: 254 mm centre-to-side, sliders in [40, 320] mm,
+        l0 = [700, 700, 690] mm, k = [0.046, 0.055, 0.088] N/mm, extension <= 100 mm."""
+        return cls(
+            side_distance=PAPER_SIDE_DISTANCE_MM,
+            rest_lengths=np.array(PAPER_REST_LENGTH_MM),
+            spring_rates=np.array(PAPER_SPRING_RATE_N_PER_MM),
+            slider_range=PAPER_SLIDER_RANGE_MM,
+            max_extension=PAPER_MAX_EXTENSION_MM,
+        )
+
+    @classmethod
+    def from_config(cls, robot: Mapping[str, Any]) -> "CableRobot":
+        """Build from the ``[robot]`` table of an instance file."""
+        return cls(
+            side_distance=float(robot["side_distance_mm"]),
+            rest_lengths=np.asarray(robot["rest_length_mm"], dtype=float),
+            spring_rates=np.asarray(robot["spring_rate_N_per_mm"], dtype=float),
+            slider_range=tuple(robot["slider_range_mm"]),
+            max_extension=float(robot["max_extension_mm"]),
+        )
+
+    # -- geometry ---------------------------------------------------------------
+    @property
+    def vertices(self) -> np.ndarray:
+        """V1, V2, V3 (3, 2): circumradius 2 x side distance, polar angles 210, 330, 90 deg."""
+        angles = np.deg2rad(VERTEX_ANGLES_DEG)
+        radius = 2.0 * self.side_distance
+        return radius * np.column_stack([np.cos(angles), np.sin(angles)])
+
+    @property
+    def side_directions(self) -> np.ndarray:
+        """Unit vectors e_i from V_i to V_{i+1} (3, 2)."""
+        v = self.vertices
+        e = np.roll(v, -1, axis=0) - v
+        return e / np.linalg.norm(e, axis=1, keepdims=True)
+
+    @property
+    def side_length(self) -> float:
+        return float(2.0 * self.side_distance * np.sqrt(3.0))
+
+    def pulleys(self, l: Any) -> np.ndarray:
+        """Idler pulley positions b_i = V_i + l_i2 e_i (3, 2)."""
+        l = _as_array(l, "l", (3, 2))
+        return self.vertices + l[:, 1:2] * self.side_directions
+
+    def _cables(self, l: Any, x_e: Any):
+        l = _as_array(l, "l", (3, 2))
+        x_e = _as_array(x_e, "x_e", (2,))
+        b = self.vertices + l[:, 1:2] * self.side_directions
+        return cable_state(
+            b[:, 0], b[:, 1], x_e[0], x_e[1], l[:, 0], l[:, 1],
+            self.rest_lengths, self.spring_rates, np.sqrt,
+        )
+
+    # -- kinetostatics ------------------------------------------------------------
+    def extensions(self, l: Any, x_e: Any) -> np.ndarray:
+        """Spring extensions delta_i = rho_i - l0_i (eqs. 3-4), mm (3,)."""
+        return self._cables(l, x_e)[3]
+
+    def tensions(self, l: Any, x_e: Any) -> np.ndarray:
+        """Cable tensions f_i = k_i delta_i (eq. 3), N (3,)."""
+        return self._cables(l, x_e)[4]
+
+    def cable_directions(self, l: Any, x_e: Any) -> np.ndarray:
+        """Unit vectors u_i from the end-effector to the pulleys (3, 2): columns of P (eq. 2)."""
+        _, ux, uy, _, _ = self._cables(l, x_e)
+        return np.column_stack([ux, uy])
+
+    def net_force(self, l: Any, x_e: Any, w: Any = (0.0, 0.0)) -> np.ndarray:
+        """Net force on the end-effector F = sum_i f_i u_i + w (2,); eq. 1 is F = 0."""
+        w = _as_array(w, "w", (2,))
+        _, ux, uy, _, f = self._cables(l, x_e)
+        return np.array([np.sum(f * ux), np.sum(f * uy)]) + w
+
+    def stiffness(self, l: Any, x_e: Any) -> np.ndarray:
+        """Cartesian stiffness K_x of eq. 6 (2, 2); equals -dF/dx_e at fixed sliders."""
+        d, ux, uy, _, f = self._cables(l, x_e)
+        kxx, kxy, kyy = stiffness_entries(d, ux, uy, f, self.spring_rates)
+        return np.array([[kxx.sum(), kxy.sum()], [kxy.sum(), kyy.sum()]])
+
+    def forward(self, l: Any, x_guess: Any, w: Any = (0.0, 0.0), tol: float = 1e-10,
+                max_iter: int = 50) -> np.ndarray:
+        """Forward kinetostatics: the end-effector position where F(x_e) = 0 (eq. 1).
+
+        Newton's method from ``x_guess`` with Jacobian dF/dx_e = -K and a backtracking
+        line search on |F|. Raises ``RuntimeError`` when no equilibrium is found.
+        """
+        l = _as_array(l, "l", (3, 2))
+        x = _as_array(x_guess, "x_guess", (2,)).copy()
+        w = _as_array(w, "w", (2,))
+        force = self.net_force(l, x, w)
+        for _ in range(max_iter):
+            norm = np.linalg.norm(force)
+            if norm <= tol:
+                return x
+            try:
+                step = np.linalg.solve(self.stiffness(l, x), force)
+            except np.linalg.LinAlgError:
+                break
+            alpha = 1.0
+            while alpha > 1e-6:
+                trial = x + alpha * step
+                trial_force = self.net_force(l, trial, w)
+                if np.linalg.norm(trial_force) < norm:
+                    x, force = trial, trial_force
+                    break
+                alpha *= 0.5
+            else:
+                break
+        if np.linalg.norm(force) <= tol:
+            return x
+        raise RuntimeError(
+            f"forward kinetostatics: no equilibrium found from x_guess={x_guess} "
+            f"(|F| = {np.linalg.norm(force):.3g} N)"
+        )

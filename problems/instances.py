@@ -1,0 +1,140 @@
+"""Declarative instance files: TOML read, validated by a JSON schema, expanded.
+
+An instance file names its ``problem``; that problem's module supplies the schema
+and turns the validated document into concrete :class:`Instance` objects. Every
+failure is an :class:`InputError` whose text names the file, the key and what was
+expected, and nothing runs before the whole file has passed.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable
+
+import jsonschema
+
+from problems.errors import InputError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+INSTANCE_DIR = Path(__file__).resolve().parent
+
+
+@dataclass(frozen=True)
+class Instance:
+    """One concrete instance: every number it needs is in ``data`` (JSON-compatible)."""
+
+    problem: str
+    name: str
+    data: dict
+    source: str
+
+
+def read_toml(path: str | Path) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: file not found")
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(f"{path}: not valid TOML ({err})") from None
+
+
+def key_path(parts: Iterable[Any]) -> str:
+    """``['instance', 2, 'objective']`` -> ``instance[2].objective``."""
+    out = ""
+    for part in parts:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def _describe(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def schema_error_line(path: Path | str, error: jsonschema.ValidationError) -> str:
+    """Turn one jsonschema error into 'FILE: KEY: expected ..., got ...'."""
+    where = list(error.absolute_path)
+    kind, spec, value = error.validator, error.validator_value, error.instance
+    if kind == "additionalProperties":
+        allowed = sorted(error.schema.get("properties", {}))
+        extra = sorted(set(value) - set(allowed))
+        return (f"{path}: {key_path(where + [extra[0]])}: unknown key "
+                f"(expected one of: {', '.join(allowed)})")
+    if kind == "required":
+        missing = [k for k in spec if k not in value]
+        return f"{path}: {key_path(where + [missing[0]])}: required key is missing"
+    if kind == "enum":
+        options = ", ".join(repr(v) for v in spec)
+        return f"{path}: {key_path(where)}: expected one of {options}, got {_describe(value)}"
+    if kind == "type":
+        return f"{path}: {key_path(where)}: expected {spec}, got {type(value).__name__} {_describe(value)}"
+    if kind in ("minItems", "maxItems"):
+        return f"{path}: {key_path(where)}: expected {spec} {'or more' if kind == 'minItems' else 'or fewer'} items, got {len(value)}"
+    if kind in ("minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum"):
+        op = {"minimum": ">=", "exclusiveMinimum": ">", "maximum": "<=", "exclusiveMaximum": "<"}[kind]
+        return f"{path}: {key_path(where)}: expected a value {op} {spec}, got {_describe(value)}"
+    if kind == "const":
+        return f"{path}: {key_path(where)}: expected {spec!r}, got {_describe(value)}"
+    return f"{path}: {key_path(where)}: {error.message}"
+
+
+def first_non_finite(value: Any, where: list) -> list | None:
+    """Key path of the first NaN or infinite number in a nested document, else None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return where
+    if isinstance(value, dict):
+        items = value.items()
+    elif isinstance(value, list):
+        items = enumerate(value)
+    else:
+        return None
+    for key, item in items:
+        found = first_non_finite(item, where + [key])
+        if found is not None:
+            return found
+    return None
+
+
+def validate(doc: dict, schema: dict, path: Path | str) -> None:
+    """Schema check plus the rule that every number is finite."""
+    bad = first_non_finite(doc, [])
+    if bad is not None:
+        raise InputError(f"{path}: {key_path(bad)}: expected a finite number, got nan or inf")
+    validator = jsonschema.Draft202012Validator(schema)
+    error = jsonschema.exceptions.best_match(validator.iter_errors(doc))
+    if error is not None:
+        raise InputError(schema_error_line(path, error))
+
+
+def load_instance_file(path: str | Path) -> list[Instance]:
+    """Read, validate and expand one instance file."""
+    from problems import get_problem, problem_names
+
+    path = Path(path)
+    doc = read_toml(path)
+    name = doc.get("problem")
+    if name not in problem_names():
+        raise InputError(
+            f"{path}: problem: expected one of {', '.join(map(repr, problem_names()))}, got {_describe(name)}"
+        )
+    problem = get_problem(name)
+    validate(doc, problem.SCHEMA, path)
+    instances = problem.expand(doc, str(path))
+    names = [inst.name for inst in instances]
+    duplicate = next((n for n in names if names.count(n) > 1), None)
+    if duplicate is not None:
+        raise InputError(f"{path}: instance: name {duplicate!r} is used twice; expected unique names")
+    return instances
+
+
+def bundled_instance_files() -> list[Path]:
+    return sorted(INSTANCE_DIR.glob("*.toml"))

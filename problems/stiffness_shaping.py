@@ -1,0 +1,447 @@
+"""Single-point stiffness shaping of the elastic mobile cable robot (seed 000, Section III).
+
+Problem (eq. 7): choose the sliders ``l`` so that the end-effector rests at a given
+point ``x_e`` (equilibrium, eq. 1), sliders stay in range and every spring is
+stretched, 0 < delta_i <= delta_max (strictness: delta_i >= ``extension_margin_mm``),
+while a criterion of the stiffness K (eq. 6) is optimised:
+
+- ``isotropic``: min lambda_max / lambda_min (eq. 8). Formulations ``eq8`` (the ratio,
+  non-smooth where the eigenvalues meet, i.e. at the optimum) and ``smooth``
+  (1 - 4 det K / tr(K)^2 = ((lambda_max - lambda_min)/(lambda_max + lambda_min))^2,
+  monotone in the ratio, so it has the same minimisers).
+- ``directional``: min |v^T u| (eq. 9), v the major-axis eigenvector, u a given unit
+  vector: the major axis turns perpendicular to u. Formulations ``eq9`` and
+  ``squared`` ((v^T u)^2, smooth away from isotropy).
+- ``max_stiffness``: max lambda1^2 lambda2^2 / (lambda1^2 + lambda2^2)
+  = det^2 / (tr^2 - 2 det) (eq. 10). Formulation ``eq10``.
+
+Redundancy ``full`` frees all six sliders (Fig. 5); ``tension-only`` keeps every
+l_i2 at the initial configuration and moves only l_i1 (Fig. 4).
+
+The NLP is parametric in p = (x_e, y_e, w_x, w_y, u_x, u_y, l_12, l_22, l_32), so one
+built solver serves every point of a grid.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from problems.cable_robot import CableRobot, cable_state, stiffness_entries
+from problems.errors import InputError
+from problems.formulation import NLP, NLPData, PointToPoint, SampledTrajectory
+from problems.instances import Instance, key_path
+
+NAME = "stiffness_shaping"
+OBJECTIVES = {
+    # objective -> (formulations, sense of the paper's criterion)
+    "isotropic": (("smooth", "eq8"), "min"),
+    "directional": (("squared", "eq9"), "min"),
+    "max_stiffness": (("eq10",), "max"),
+}
+REDUNDANCY = ("full", "tension-only")
+
+_number = {"type": "number"}
+_positive = {"type": "number", "exclusiveMinimum": 0}
+_pair = {"type": "array", "items": _number, "minItems": 2, "maxItems": 2}
+_grid_axis = {"type": "array", "items": _number, "minItems": 3, "maxItems": 3}
+ROBOT_SCHEMA = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["side_distance_mm", "slider_range_mm", "rest_length_mm",
+                 "spring_rate_N_per_mm", "max_extension_mm"],
+    "properties": {
+        "side_distance_mm": _positive,
+        "slider_range_mm": _pair,
+        "rest_length_mm": {"type": "array", "items": _positive, "minItems": 3, "maxItems": 3},
+        "spring_rate_N_per_mm": {"type": "array", "items": _positive, "minItems": 3, "maxItems": 3},
+        "max_extension_mm": _positive,
+    },
+}
+MOTION_SCHEMA = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["max_velocity_mm_s", "max_acceleration_mm_s2", "max_jerk_mm_s3", "sample_rate_hz"],
+    "properties": {
+        "max_velocity_mm_s": _positive,
+        "max_acceleration_mm_s2": _positive,
+        "max_jerk_mm_s3": _positive,
+        "sample_rate_hz": _positive,
+    },
+}
+TOLERANCE_SCHEMA = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["equilibrium_N", "bounds_mm"],
+    "properties": {"equilibrium_N": _positive, "bounds_mm": _positive},
+}
+INSTANCE_PROPERTIES = {
+    "name": {"type": "string", "minLength": 1},
+    "description": {"type": "string"},
+    "objective": {"enum": list(OBJECTIVES)},
+    "redundancy": {"enum": list(REDUNDANCY)},
+    "formulations": {"type": "array", "minItems": 1,
+                     "items": {"enum": sorted({f for fs, _ in OBJECTIVES.values() for f in fs})}},
+    "point_mm": _pair,
+    "grid_mm": {"type": "object", "additionalProperties": False, "required": ["x", "y"],
+                "properties": {"x": _grid_axis, "y": _grid_axis}},
+    "direction_deg": _number,
+    "initial_sliders_mm": {"type": "array", "items": _pair, "minItems": 3, "maxItems": 3},
+    "external_force_N": _pair,
+    "extension_margin_mm": {"type": "number", "minimum": 0},
+    "tolerances": TOLERANCE_SCHEMA,
+    "motion": MOTION_SCHEMA,
+}
+SCHEMA = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["problem", "robot", "instance"],
+    "properties": {
+        "problem": {"const": NAME},
+        "description": {"type": "string"},
+        "robot": ROBOT_SCHEMA,
+        "defaults": {"type": "object", "additionalProperties": False,
+                     "properties": {k: v for k, v in INSTANCE_PROPERTIES.items() if k != "name"}},
+        "instance": {"type": "array", "minItems": 1,
+                     "items": {"type": "object", "additionalProperties": False,
+                               "required": ["name"], "properties": INSTANCE_PROPERTIES}},
+    },
+}
+REQUIRED_AFTER_DEFAULTS = ("objective", "redundancy", "initial_sliders_mm", "tolerances", "motion")
+
+
+# -- objective kernels on K = [[kxx, kxy], [kxy, kyy]] (symbolic or numeric) -----------
+def eigen_split(kxx, kxy, kyy, sqrt):
+    """(tr/2, r) with eigenvalues tr/2 +/- r, r = sqrt(((kxx - kyy)/2)^2 + kxy^2)."""
+    half_diff = 0.5 * (kxx - kyy)
+    return 0.5 * (kxx + kyy), sqrt(half_diff * half_diff + kxy * kxy)
+
+
+def condition_number(kxx, kxy, kyy, sqrt):
+    """lambda_max / lambda_min (eq. 8)."""
+    mean, radius = eigen_split(kxx, kxy, kyy, sqrt)
+    return (mean + radius) / (mean - radius)
+
+
+def anisotropy(kxx, kxy, kyy):
+    """1 - 4 det K / tr(K)^2: zero exactly when K is isotropic; smooth stand-in for eq. 8."""
+    trace = kxx + kyy
+    return 1.0 - 4.0 * (kxx * kyy - kxy * kxy) / (trace * trace)
+
+
+def alignment_squared(kxx, kxy, kyy, u_x, u_y, sqrt):
+    """(v^T u)^2 = 1/2 + (u^T K u - tr/2) / (lambda_max - lambda_min), v the major axis (eq. 9 squared)."""
+    mean, radius = eigen_split(kxx, kxy, kyy, sqrt)
+    quad = kxx * u_x * u_x + 2.0 * kxy * u_x * u_y + kyy * u_y * u_y
+    return 0.5 + (quad - mean) / (2.0 * radius)
+
+
+def max_stiffness_index(kxx, kxy, kyy):
+    """lambda1^2 lambda2^2 / (lambda1^2 + lambda2^2) = det^2 / (tr^2 - 2 det) (eq. 10)."""
+    det = kxx * kyy - kxy * kxy
+    trace = kxx + kyy
+    return det * det / (trace * trace - 2.0 * det)
+
+
+# -- instances ------------------------------------------------------------------------------
+def _fail(source: str, where: list, expected: str) -> InputError:
+    return InputError(f"{source}: {key_path(where)}: {expected}")
+
+
+def _grid_points(grid: dict, source: str, where: list) -> list[tuple[float, float]]:
+    axes = []
+    for axis in ("x", "y"):
+        start, stop, count = grid[axis]
+        if count != int(count) or count < 1:
+            raise _fail(source, where + ["grid_mm", axis], f"expected [start, stop, count] with a whole count >= 1, got count {count}")
+        if stop < start or (count > 1 and stop == start):
+            raise _fail(source, where + ["grid_mm", axis], f"expected start < stop, got [{start}, {stop}] (reversed range)")
+        axes.append(np.linspace(start, stop, int(count)))
+    return [(float(x), float(y)) for y in axes[1] for x in axes[0]]
+
+
+def expand(doc: dict, source: str) -> list[Instance]:
+    """Merge defaults into each ``[[instance]]``, expand grids, check semantic rules."""
+    robot_cfg = doc["robot"]
+    lo, hi = robot_cfg["slider_range_mm"]
+    if not lo < hi:
+        raise _fail(source, ["robot", "slider_range_mm"], f"expected [min, max] with min < max, got [{lo}, {hi}] (reversed range)")
+    defaults = doc.get("defaults", {})
+    out: list[Instance] = []
+    for index, raw in enumerate(doc["instance"]):
+        where = ["instance", index]
+        inst = {**defaults, **raw}
+        for key in REQUIRED_AFTER_DEFAULTS:
+            if key not in inst:
+                raise _fail(source, where + [key], "required key is missing (not in the instance nor in [defaults])")
+        if ("point_mm" in inst) == ("grid_mm" in inst):
+            raise _fail(source, where, "expected exactly one of 'point_mm' or 'grid_mm'")
+        objective = inst["objective"]
+        if objective == "directional" and "direction_deg" not in inst:
+            raise _fail(source, where + ["direction_deg"], "required for the directional objective (eq. 9's u)")
+        allowed, _ = OBJECTIVES[objective]
+        formulations = inst.get("formulations", list(allowed))
+        for f in formulations:
+            if f not in allowed:
+                raise _fail(source, where + ["formulations"], f"expected formulations of {objective!r} among {list(allowed)}, got {f!r}")
+        for row, (l1, l2) in enumerate(inst["initial_sliders_mm"]):
+            for col, value in enumerate((l1, l2)):
+                if not lo <= value <= hi:
+                    raise _fail(source, where + ["initial_sliders_mm", row, col], f"expected a slider position in [{lo}, {hi}] mm, got {value}")
+        if inst.get("extension_margin_mm", 1.0) >= robot_cfg["max_extension_mm"]:
+            raise _fail(source, where + ["extension_margin_mm"], "expected a margin below robot.max_extension_mm")
+        base = {
+            "robot": robot_cfg,
+            "objective": objective,
+            "redundancy": inst["redundancy"],
+            "formulations": list(formulations),
+            "direction_deg": float(inst.get("direction_deg", 0.0)),
+            "initial_sliders_mm": inst["initial_sliders_mm"],
+            "external_force_N": inst.get("external_force_N", [0.0, 0.0]),
+            "extension_margin_mm": float(inst.get("extension_margin_mm", 1.0)),
+            "tolerances": inst["tolerances"],
+            "motion": inst["motion"],
+            "description": inst.get("description", ""),
+        }
+        if "point_mm" in inst:
+            points = [(None, tuple(inst["point_mm"]))]
+        else:
+            points = [(f"x={x:g},y={y:g}", (x, y)) for x, y in _grid_points(inst["grid_mm"], source, where)]
+        for suffix, (x, y) in points:
+            _check_point_inside(robot_cfg, (x, y), source, where)
+            name = raw["name"] if suffix is None else f"{raw['name']}/{suffix}"
+            out.append(Instance(NAME, name, {**base, "point_mm": [float(x), float(y)]}, source))
+    return out
+
+
+def _check_point_inside(robot_cfg: dict, point, source: str, where: list) -> None:
+    inradius = robot_cfg["side_distance_mm"]
+    x, y = point
+    # inside the triangle: distance to every side (outward normals at 270, 30, 150 deg) < inradius
+    for angle in (270.0, 30.0, 150.0):
+        a = math.radians(angle)
+        if x * math.cos(a) + y * math.sin(a) >= inradius:
+            raise _fail(source, where, f"point ({x:g}, {y:g}) mm is outside the track triangle")
+
+
+# -- formulation ----------------------------------------------------------------------------
+def robot_of(instance: Instance) -> CableRobot:
+    return CableRobot.from_config(instance.data["robot"])
+
+
+def formulations(instance: Instance) -> list[str]:
+    return list(instance.data["formulations"])
+
+
+def objective_sense(instance: Instance) -> str:
+    return OBJECTIVES[instance.data["objective"]][1]
+
+
+def _objective_scale(robot: CableRobot) -> float:
+    return float(np.mean(robot.spring_rates) ** 2)
+
+
+def formulation_kind(formulation: str) -> str:
+    return "nlp"
+
+
+def formulation_key(instance: Instance, formulation: str) -> str:
+    """Instances with equal keys share one built NLP (they differ only in p and x0)."""
+    d = instance.data
+    return f"{NAME}:{formulation}:{d['redundancy']}:{d['extension_margin_mm']}:{sorted(d['robot'].items())}"
+
+
+def build(instance: Instance, formulation: str) -> NLP:
+    """The parametric NLP of eq. 7 for this robot, objective, formulation and mode."""
+    import casadi as ca
+
+    d = instance.data
+    robot = robot_of(instance)
+    full = d["redundancy"] == "full"
+    x = ca.SX.sym("l", 6 if full else 3)
+    p = ca.SX.sym("p", 9)
+    l1 = x[0::2] if full else x
+    l2 = x[1::2] if full else p[6:9]
+    vertices, directions = robot.vertices, robot.side_directions
+    pulley_x = ca.DM(vertices[:, 0]) + l2 * ca.DM(directions[:, 0])
+    pulley_y = ca.DM(vertices[:, 1]) + l2 * ca.DM(directions[:, 1])
+    dist, ux, uy, delta, f = cable_state(
+        pulley_x, pulley_y, p[0], p[1], l1, l2,
+        ca.DM(robot.rest_lengths), ca.DM(robot.spring_rates), ca.sqrt,
+    )
+    kxx, kxy, kyy = (ca.sum1(e) for e in stiffness_entries(dist, ux, uy, f, ca.DM(robot.spring_rates)))
+    if formulation == "smooth":
+        objective = anisotropy(kxx, kxy, kyy)
+    elif formulation == "eq8":
+        objective = condition_number(kxx, kxy, kyy, ca.sqrt)
+    elif formulation == "squared":
+        objective = alignment_squared(kxx, kxy, kyy, p[4], p[5], ca.sqrt)
+    elif formulation == "eq9":
+        objective = ca.sqrt(ca.fmax(alignment_squared(kxx, kxy, kyy, p[4], p[5], ca.sqrt), 0.0))
+    elif formulation == "eq10":
+        objective = -max_stiffness_index(kxx, kxy, kyy) / _objective_scale(robot)
+    else:
+        raise ValueError(f"formulation: unknown {formulation!r}")
+    g = ca.vertcat(ca.sum1(f * ux) + p[2], ca.sum1(f * uy) + p[3], delta)
+    lo, hi = robot.slider_range
+    n = x.numel()
+    return NLP(
+        key=formulation_key(instance, formulation), x=x, p=p, f=objective, g=g,
+        lbx=np.full(n, lo), ubx=np.full(n, hi),
+        lbg=np.array([0.0, 0.0] + [d["extension_margin_mm"]] * 3),
+        ubg=np.array([0.0, 0.0] + [robot.max_extension] * 3),
+    )
+
+
+def _direction(instance: Instance) -> np.ndarray:
+    a = math.radians(instance.data["direction_deg"])
+    return np.array([math.cos(a), math.sin(a)])
+
+
+def data(instance: Instance, formulation: str) -> NLPData:
+    d = instance.data
+    initial = np.asarray(d["initial_sliders_mm"], dtype=float)
+    p = np.concatenate([d["point_mm"], d["external_force_N"], _direction(instance), initial[:, 1]])
+    x0 = initial.reshape(-1) if d["redundancy"] == "full" else initial[:, 0].copy()
+    return NLPData(p=p, x0=x0)
+
+
+def sliders(instance: Instance, x: np.ndarray) -> np.ndarray:
+    """Decision vector -> sliders (3, 2); tension-only keeps the initial l_i2."""
+    x = np.asarray(x, dtype=float).reshape(-1)
+    if instance.data["redundancy"] == "full":
+        return x.reshape(3, 2)
+    l = np.asarray(instance.data["initial_sliders_mm"], dtype=float).copy()
+    l[:, 0] = x
+    return l
+
+
+# -- verification and scoring -------------------------------------------------------------
+@dataclass(frozen=True)
+class Verification:
+    verified: bool
+    objective: float
+    primal_residual: float
+    metrics: dict
+
+
+def stiffness_metrics(K: np.ndarray, u: np.ndarray) -> dict:
+    """Eigen-analysis of K with numpy (independent of the formulations' closed forms)."""
+    eigenvalues, vectors = np.linalg.eigh(K)
+    lam_min, lam_max = float(eigenvalues[0]), float(eigenvalues[1])
+    major = vectors[:, 1]
+    angle = math.degrees(math.atan2(major[1], major[0])) % 180.0
+    alignment = abs(float(major @ u))
+    return {
+        "lambda_min": lam_min,
+        "lambda_max": lam_max,
+        "kappa": lam_max / lam_min if lam_min > 0 else math.inf,
+        "max_stiffness_index": lam_min**2 * lam_max**2 / (lam_min**2 + lam_max**2),
+        "major_axis_deg": angle,
+        "alignment": alignment,
+        "axis_error_deg": math.degrees(math.asin(min(1.0, alignment))),
+    }
+
+
+def criterion(instance: Instance, metrics: dict) -> float:
+    """The paper's criterion: kappa (eq. 8), |v^T u| (eq. 9) or the eq. 10 index."""
+    return metrics[{"isotropic": "kappa", "directional": "alignment",
+                    "max_stiffness": "max_stiffness_index"}[instance.data["objective"]]]
+
+
+def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
+    """Re-check returned sliders with the model: equilibrium at x_e (eq. 1), slider bounds
+    and extension limits (eq. 7), positive-definite K; then the eq. 8-10 criteria."""
+    d = instance.data
+    robot = robot_of(instance)
+    l = sliders(instance, x)
+    point = np.asarray(d["point_mm"], dtype=float)
+    lo, hi = robot.slider_range
+    equilibrium = float(np.linalg.norm(robot.net_force(l, point, d["external_force_N"])))
+    bound_violation = float(max(0.0, np.max(lo - l), np.max(l - hi)))
+    delta = robot.extensions(l, point)
+    extension_violation = float(max(0.0, np.max(d["extension_margin_mm"] - delta),
+                                    np.max(delta - robot.max_extension)))
+    metrics = stiffness_metrics(robot.stiffness(l, point), _direction(instance))
+    tol = d["tolerances"]
+    verified = (
+        equilibrium <= tol["equilibrium_N"]
+        and bound_violation <= tol["bounds_mm"]
+        and extension_violation <= tol["bounds_mm"]
+        and metrics["lambda_min"] > 0
+    )
+    metrics.update(
+        equilibrium_residual_N=equilibrium,
+        bound_violation_mm=bound_violation,
+        extension_violation_mm=extension_violation,
+        min_extension_mm=float(delta.min()),
+        max_extension_mm=float(delta.max()),
+        **{f"initial_{k}": v for k, v in initial_metrics(instance).items()},
+    )
+    return Verification(
+        verified=bool(verified),
+        objective=criterion(instance, metrics),
+        primal_residual=max(equilibrium, bound_violation, extension_violation),
+        metrics=metrics,
+    )
+
+
+def initial_metrics(instance: Instance) -> dict:
+    """kappa and eq. 10 of the initial configuration at its own equilibrium point."""
+    robot = robot_of(instance)
+    l0 = np.asarray(instance.data["initial_sliders_mm"], dtype=float)
+    try:
+        x_rest = robot.forward(l0, instance.data["point_mm"], instance.data["external_force_N"])
+    except RuntimeError:
+        return {"kappa": math.nan, "max_stiffness_index": math.nan}
+    m = stiffness_metrics(robot.stiffness(l0, x_rest), _direction(instance))
+    return {"kappa": m["kappa"], "max_stiffness_index": m["max_stiffness_index"]}
+
+
+# -- transition motion --------------------------------------------------------------------
+def motion(instance: Instance, x: np.ndarray) -> PointToPoint:
+    """Rest-to-rest motion of all six sliders from the initial configuration to the optimum."""
+    m = instance.data["motion"]
+    start = np.asarray(instance.data["initial_sliders_mm"], dtype=float).reshape(-1)
+    goal = sliders(instance, x).reshape(-1)
+    return PointToPoint(
+        start=start, goal=goal,
+        max_velocity=np.full(6, m["max_velocity_mm_s"]),
+        max_acceleration=np.full(6, m["max_acceleration_mm_s2"]),
+        max_jerk=np.full(6, m["max_jerk_mm_s3"]),
+        sample_rate_hz=float(m["sample_rate_hz"]),
+    )
+
+
+def score_motion(instance: Instance, x: np.ndarray, trajectory: SampledTrajectory) -> dict:
+    """Duration and end-effector drift along the smoothed transition.
+
+    At every sample the end-effector position is found by forward kinetostatics
+    (continuation from the previous sample); the drift is its largest distance from
+    the straight segment between the start and goal equilibria.
+    """
+    robot = robot_of(instance)
+    w = instance.data["external_force_N"]
+    guess = np.asarray(instance.data["point_mm"], dtype=float)
+    positions = []
+    try:
+        start_guess = robot.forward(trajectory.position[0].reshape(3, 2), guess, w)
+        guess = start_guess
+        for q in trajectory.position:
+            guess = robot.forward(q.reshape(3, 2), guess, w)
+            positions.append(guess)
+    except RuntimeError:
+        return {"motion_duration_s": trajectory.duration, "motion_drift_mm": math.nan,
+                "motion_forward_failures": 1}
+    positions = np.asarray(positions)
+    a, b = positions[0], positions[-1]
+    seg = b - a
+    length2 = float(seg @ seg)
+    s = np.clip(((positions - a) @ seg) / length2, 0.0, 1.0) if length2 > 0 else np.zeros(len(positions))
+    drift = np.linalg.norm(positions - (a + s[:, None] * seg), axis=1)
+    return {"motion_duration_s": trajectory.duration, "motion_drift_mm": float(drift.max()),
+            "motion_forward_failures": 0}

@@ -1,0 +1,107 @@
+"""CasADi ``nlpsol`` plugins for kind ``nlp``: ipopt, sqpmethod (qpOASES), qrsqp and bonmin.
+
+blocksqp is left out: the pip wheel lacks the HSL library (ma27) it needs.
+
+One nlpsol Function is built per formulation; instances only change ``p`` and ``x0``.
+The backend's own timer is CasADi's ``t_wall_total`` statistic.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from solvers.base import Backend, SolveResult
+
+_QUIET_QPOASES = {"printLevel": "none", "error_on_fail": False}
+_SQP_COMMON = {"qpsol": "qpoases", "qpsol_options": _QUIET_QPOASES, "print_header": False,
+               "print_iteration": False, "print_status": False, "error_on_fail": False}
+_QRSQP_COMMON = {"qpsol_options": {"print_iter": False, "print_header": False, "print_info": False,
+                                   "error_on_fail": False},
+                 "print_header": False, "print_iteration": False, "error_on_fail": False}
+_BONMIN_COMMON = {"bonmin.print_level": 0, "bonmin.bb_log_level": 0, "bonmin.nlp_log_level": 0,
+                  "bonmin.sb": "yes"}
+# settings profile -> nlpsol options, per plugin (the one place options are mapped)
+OPTIONS = {
+    "ipopt": {
+        "default": {"ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-7, "ipopt.max_iter": 500},
+        "high_accuracy": {"ipopt.tol": 1e-11, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": 2000},
+    },
+    "sqpmethod": {
+        "default": {**_SQP_COMMON, "tol_pr": 1e-8, "tol_du": 1e-8, "max_iter": 200},
+        "high_accuracy": {**_SQP_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11, "max_iter": 500},
+    },
+    "qrsqp": {
+        "default": {**_QRSQP_COMMON, "tol_pr": 1e-8, "tol_du": 1e-8, "max_iter": 200},
+        "high_accuracy": {**_QRSQP_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11, "max_iter": 500},
+    },
+    "bonmin": {
+        "default": {**_BONMIN_COMMON, "bonmin.tol": 1e-8, "bonmin.constr_viol_tol": 1e-7},
+        "high_accuracy": {**_BONMIN_COMMON, "bonmin.tol": 1e-11, "bonmin.constr_viol_tol": 1e-10},
+    },
+}
+_BASE = {
+    "ipopt": {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "error_on_fail": False},
+    "sqpmethod": {"print_time": False},
+    "qrsqp": {"print_time": False},
+    "bonmin": {"print_time": False, "error_on_fail": False},
+}
+
+
+def status_of(plugin: str, stats: dict) -> str:
+    text = str(stats.get("return_status", ""))
+    if stats.get("success"):
+        return "feasible" if "Acceptable" in text else "optimal"
+    lowered = text.lower()
+    if "maximum_iterations" in lowered or "max_iter" in lowered or "maxiter" in lowered:
+        return "max_iter"
+    if "cputime" in lowered or "wall_time" in lowered:
+        return "timeout"
+    if "infeasib" in lowered:
+        return "infeasible"
+    return "error"
+
+
+class CasadiSolver:
+    def __init__(self, plugin: str, formulation, settings: str):
+        import casadi as ca
+
+        self.plugin = plugin
+        self.f = formulation
+        opts = {**_BASE[plugin], **OPTIONS[plugin][settings]}
+        nlp = {"x": formulation.x, "p": formulation.p, "f": formulation.f, "g": formulation.g}
+        self.solver = ca.nlpsol(f"ocsuite_{plugin}", plugin, nlp, opts)
+
+    def solve(self, data) -> SolveResult:
+        f = self.f
+        sol = self.solver(x0=data.x0, p=data.p, lbx=f.lbx, ubx=f.ubx, lbg=f.lbg, ubg=f.ubg)
+        stats = self.solver.stats()
+        iterations = stats.get("iter_count")
+        return SolveResult(
+            x=np.asarray(sol["x"], dtype=float).reshape(-1),
+            status=status_of(self.plugin, stats),
+            backend_status=str(stats.get("return_status", "")),
+            iterations=int(iterations) if iterations is not None else None,
+            backend_time_s=stats.get("t_wall_total"),
+        )
+
+
+class CasadiNLPBackend(Backend):
+    kinds = ("nlp",)
+    packages = ("casadi",)
+
+    def __init__(self, plugin: str):
+        self.plugin = plugin
+        self.name = f"casadi-{plugin}"
+
+    def available(self) -> bool:
+        if not super().available():
+            return False
+        import casadi as ca
+
+        return bool(ca.has_nlpsol(self.plugin))
+
+    def build(self, formulation, settings: str) -> CasadiSolver:
+        return CasadiSolver(self.plugin, formulation, settings)
+
+
+BACKENDS = [CasadiNLPBackend(p) for p in OPTIONS]
