@@ -40,10 +40,10 @@ OPTIONS = {
     },
 }
 _BASE = {
-    "ipopt": {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "error_on_fail": False},
-    "sqpmethod": {"print_time": False},
-    "qrsqp": {"print_time": False},
-    "bonmin": {"print_time": False, "error_on_fail": False},
+    "ipopt": {"ipopt.print_level": 0, "ipopt.sb": "yes", "error_on_fail": False},
+    "sqpmethod": {},
+    "qrsqp": {},
+    "bonmin": {"error_on_fail": False},
 }
 
 
@@ -67,7 +67,7 @@ class CasadiSolver:
 
         self.plugin = plugin
         self.f = formulation
-        opts = {**_BASE[plugin], **OPTIONS[plugin][settings]}
+        opts = {"print_time": False, "record_time": True, **_BASE[plugin], **OPTIONS[plugin][settings]}
         nlp = {"x": formulation.x, "p": formulation.p, "f": formulation.f, "g": formulation.g}
         self.solver = ca.nlpsol(f"ocsuite_{plugin}", plugin, nlp, opts)
 

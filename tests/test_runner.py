@@ -1,0 +1,111 @@
+"""Crash isolation, hard timeouts, kill and resume, the stored run."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+
+from benchmarks.store import RunStore
+from solvers.base import STATUSES
+from tests.conftest import BUNDLED, REPO, run_cli
+
+PLUGINS = "tests.plugin_backends"
+
+
+def read_rows(directory):
+    return [json.loads(line) for line in (directory / "rows.jsonl").read_text().splitlines()]
+
+
+def test_segfault_and_hang_cost_one_row_each(tmp_path):
+    out = tmp_path / "run"
+    proc = run_cli("run", "--problem-file", str(BUNDLED), "--instance", "centre-max-stiffness-*",
+                   "--backend", "test-segfault,test-hang,test-missing,casadi-ipopt", "--smoother", "none",
+                   "--timeout", "3", "--out", str(out), plugins=PLUGINS)
+    assert proc.returncode == 0, proc.stderr
+    frame = pd.read_parquet(out / "results.parquet")
+    assert len(frame) == 8
+    by_backend = frame.groupby("backend")["status"].agg(set).to_dict()
+    assert by_backend == {"test-segfault": {"crashed"}, "test-hang": {"timeout"},
+                          "test-missing": {"unavailable"}, "casadi-ipopt": {"optimal"}}
+    assert frame.loc[frame.backend == "casadi-ipopt", "success"].all()
+    assert not frame.loc[frame.backend != "casadi-ipopt", "success"].any()
+    assert frame["message"][frame.status == "crashed"].str.contains("exit code -11").all()
+    assert set(pd.read_csv(out / "results.csv")["status"]) == {"crashed", "timeout", "unavailable", "optimal"}
+
+
+def test_killed_run_resumes_with_every_case_once(tmp_path):
+    out = tmp_path / "run"
+    env = {**os.environ, "PYTHONPATH": str(REPO), "OCSUITE_PLUGINS": PLUGINS}
+    args = [sys.executable, "-m", "benchmarks.cli", "run", "--problem-file", str(BUNDLED),
+            "--instance", "grid-max-stiffness/*", "--backend", "test-slow", "--smoother", "none",
+            "--out", str(out)]
+    proc = subprocess.Popen(args, cwd=REPO, env=env, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    rows_path = out / "rows.jsonl"
+    while time.monotonic() < deadline:
+        if rows_path.exists() and rows_path.read_text().count("\n") >= 4:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = read_rows(out)
+    assert 4 <= len(before) < 25
+    assert (out / "results.parquet").exists() or len(before) < 25  # finished rows are readable as JSON lines
+
+    resumed = run_cli("run", "--resume", str(out), plugins=PLUGINS)
+    assert resumed.returncode == 0, resumed.stderr
+    rows = read_rows(out)
+    ids = [r["case_id"] for r in rows]
+    assert len(ids) == 25 and len(set(ids)) == 25
+    assert {r["case_id"] for r in before} <= set(ids)
+    frame = pd.read_parquet(out / "results.parquet")
+    assert sorted(frame["case_id"]) == sorted(ids)
+    assert frame["status"].isin(STATUSES).all()
+    info = json.loads((out / "run.json").read_text())
+    assert len(info["resumed"]) == 1
+
+    again = run_cli("run", "--resume", str(out), plugins=PLUGINS)
+    assert again.returncode == 0 and "nothing left to run" in again.stdout
+    assert len(read_rows(out)) == 25
+
+
+def test_store_drops_a_line_cut_off_by_a_kill(tmp_path):
+    store = RunStore.create(tmp_path / "run", [{"case_id": "a"}, {"case_id": "b"}], {"run_id": "x"})
+    store.append({"case_id": "a", "status": "optimal", "verified": True, "success": True})
+    store.close()
+    with open(store.rows_path, "a") as fh:
+        fh.write('{"case_id": "b", "sta')
+    reopened = RunStore.open(tmp_path / "run")
+    assert reopened.done_case_ids() == {"a"}
+    assert store.rows_path.read_text().endswith("}\n")
+
+
+def test_existing_run_directory_is_not_overwritten(tmp_path):
+    RunStore.create(tmp_path / "run", [{"case_id": "a"}], {"run_id": "x"})
+    proc = run_cli("run", "--instance", "centre-max-stiffness-full", "--backend", "casadi-ipopt",
+                   "--out", str(tmp_path / "run"))
+    assert proc.returncode == 2 and "already holds a run" in proc.stderr
+
+
+def test_run_json_records_the_environment(tmp_path):
+    out = tmp_path / "run"
+    proc = run_cli("run", "--instance", "centre-max-stiffness-full", "--backend", "casadi-sqpmethod",
+                   "--smoother", "none", "--repeats", "3", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    info = json.loads((out / "run.json").read_text())
+    for key in ("run_id", "command", "git_commit", "git_dirty", "suite_hash", "python", "os",
+                "cpu_model", "cores", "threads", "packages"):
+        assert key in info
+    assert info["threads"]["OMP_NUM_THREADS"] == "1"
+    assert info["packages"]["casadi"]
+    frame = pd.read_parquet(out / "results.parquet")
+    assert list(frame["repeat"]) == [0, 1, 2]
+    # one build, then repeats reuse it; the backend's own timer sits beside the wall clock
+    assert frame["build_time_s"].iloc[0] > 0 and (frame["build_time_s"].iloc[1:] == 0).all()
+    assert frame["backend_solve_time_s"].notna().all()
+    assert (out / "run.log").read_text().count("optimal") == 3

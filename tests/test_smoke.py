@@ -1,0 +1,39 @@
+"""The smoke suite end to end through the command line, and its report."""
+
+import pandas as pd
+
+from problems import problem_names
+from solvers.base import STATUSES
+from tests.conftest import run_cli
+
+
+def test_smoke_suite_runs_and_reports(tmp_path):
+    out = tmp_path / "smoke"
+    proc = run_cli("run", "--suite", "smoke", "--jobs", "2", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    frame = pd.read_parquet(out / "results.parquet")
+    assert frame["status"].isin(STATUSES).all()
+    assert set(frame["problem"]) == set(problem_names())
+    assert frame["case_id"].is_unique
+    # success is exactly "solver said solved" and "the model agreed"
+    assert (frame["success"] == (frame["status"].isin(["optimal", "feasible"]) & frame["verified"])).all()
+    iso = frame[(frame.instance == "centre-isotropic-full") & frame.success]
+    assert (iso["metric_kappa"] <= 1.01).any()
+    ruckig = frame[(frame.smoother == "ruckig") & frame.success]
+    assert len(ruckig) and ruckig["metric_motion_duration_s"].gt(0).all()
+    assert frame.loc[frame.smoother == "none", "smooth_time_s"].eq(0).all()
+
+    first = run_cli("report", str(out), "--out", str(tmp_path / "a"))
+    second = run_cli("report", str(out), "--out", str(tmp_path / "b"))
+    assert first.returncode == second.returncode == 0
+    text = (tmp_path / "a" / "report.md").read_text()
+    assert text == (tmp_path / "b" / "report.md").read_text()
+    assert "## stiffness_shaping" in text and "| casadi-ipopt | default |" in text
+
+
+def test_list_shows_backends_and_availability():
+    proc = run_cli("list")
+    assert proc.returncode == 0
+    for name in ("casadi-ipopt", "casadi-sqpmethod", "casadi-qrsqp", "scipy-slsqp", "scipy-trust-constr", "ruckig"):
+        assert name in proc.stdout
+    assert "available" in proc.stdout and "centre-isotropic-full" in proc.stdout

@@ -1,0 +1,117 @@
+"""The paper's single-point claims (seed 000, Figs. 3-6), checked through the suite's own path."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import solvers
+from benchmarks.worker import Cache, run_case
+from benchmarks.suite import case_id
+from problems import stiffness_shaping as ss
+
+
+def solve(instance, formulation, backend="casadi-ipopt", settings="default"):
+    built = solvers.get_backend(backend).build(ss.build(instance, formulation), settings)
+    result = built.solve(ss.data(instance, formulation))
+    return result, ss.verify(instance, formulation, result.x)
+
+
+def test_full_redundancy_reaches_isotropy_tension_only_does_not(instances):
+    _, full = solve(instances["centre-isotropic-full"], "smooth")
+    _, tension = solve(instances["centre-isotropic-tension-only"], "smooth")
+    assert full.verified and full.metrics["kappa"] <= 1.01
+    assert tension.verified and tension.metrics["kappa"] > 1.2
+    # internal tension alone still makes K rounder than the initial configuration (Fig. 4)
+    assert tension.metrics["kappa"] < tension.metrics["initial_kappa"]
+
+
+def test_eq8_and_smooth_formulations_agree_where_both_converge(instances):
+    inst = instances["centre-isotropic-tension-only"]
+    _, a = solve(inst, "smooth")
+    _, b = solve(inst, "eq8")
+    assert a.verified and b.verified
+    assert abs(a.objective - b.objective) < 1e-6
+
+
+@pytest.mark.parametrize("name", ["centre-max-stiffness-full", "centre-max-stiffness-tension-only"])
+def test_max_stiffness_raises_eq10_over_the_initial_configuration(instances, name):
+    _, check = solve(instances[name], "eq10")
+    assert check.verified
+    assert check.objective > 1.1 * check.metrics["initial_max_stiffness_index"]
+
+
+def test_full_redundancy_beats_tension_only_on_eq10(instances):
+    _, full = solve(instances["centre-max-stiffness-full"], "eq10")
+    _, tension = solve(instances["centre-max-stiffness-tension-only"], "eq10")
+    assert full.objective > tension.objective
+
+
+@pytest.mark.parametrize("name", [
+    "directional-centre-u0", "directional-right-u30", "directional-upper-left-u45", "directional-low-u135",
+])
+def test_directional_major_axis_within_two_degrees(instances, name):
+    inst = instances[name]
+    _, check = solve(inst, "squared")
+    assert check.verified
+    assert check.metrics["axis_error_deg"] <= 2.0
+    # the major axis is perpendicular to u (eq. 9), measured independently of |v^T u|
+    asked = (inst.data["direction_deg"] + 90.0) % 180.0
+    gap = abs(check.metrics["major_axis_deg"] - asked) % 180.0
+    assert min(gap, 180.0 - gap) <= 2.0
+
+
+def test_verification_rejects_a_perturbed_answer(instances):
+    inst = instances["centre-max-stiffness-full"]
+    result, check = solve(inst, "eq10")
+    assert check.verified and check.primal_residual < 1e-5
+    nudged = result.x.copy()
+    nudged[0] += 0.5  # half a millimetre on one slider breaks the equilibrium at x_e
+    bad = ss.verify(inst, "eq10", nudged)
+    assert not bad.verified
+    assert bad.metrics["equilibrium_residual_N"] > 1e-3
+
+
+def test_verification_flags_bound_violations(instances):
+    inst = instances["centre-max-stiffness-full"]
+    x = np.asarray(inst.data["initial_sliders_mm"], dtype=float).reshape(-1)
+    x[1] = 10.0  # below the 40 mm slider range
+    bad = ss.verify(inst, "eq10", x)
+    assert not bad.verified and bad.metrics["bound_violation_mm"] == pytest.approx(30.0)
+
+
+def test_one_built_solver_serves_the_whole_grid(instances, monkeypatch):
+    grid = [inst for name, inst in instances.items() if name.startswith("grid-max-stiffness/")]
+    assert len(grid) == 25
+    builds = []
+    backend = solvers.get_backend("casadi-sqpmethod")
+    original = type(backend).build
+    monkeypatch.setattr(type(backend), "build", lambda self, f, s: builds.append(f.key) or original(self, f, s))
+    cache = Cache()
+    rows = []
+    for inst in grid:
+        case = {"case_id": case_id("stiffness_shaping", inst.name, "eq10", backend.name, "default", "none", 0),
+                "problem": inst.problem, "instance": dataclasses.asdict(inst), "formulation": "eq10",
+                "backend": backend.name, "settings": "default", "smoother": "none", "repeat": 0}
+        rows.append(run_case(case, cache))
+    assert len(builds) == 1
+    assert rows[0]["build_time_s"] > 0 and all(r["build_time_s"] == 0 for r in rows[1:])
+    assert sum(r["success"] for r in rows) >= 23
+    # each point's answer is its own: the equilibrium holds at that point
+    assert len({round(r["objective"], 9) for r in rows if r["success"]}) > 20
+
+
+def test_ruckig_transition_respects_limits_and_reports_drift(instances):
+    inst = instances["centre-isotropic-full"]
+    result, _ = solve(inst, "smooth")
+    motion = ss.motion(inst, result.x)
+    trajectory = solvers.get_smoother("ruckig").smooth(motion)
+    assert np.allclose(trajectory.position[0], motion.start)
+    assert np.allclose(trajectory.position[-1], motion.goal, atol=1e-6)
+    assert np.max(np.abs(trajectory.velocity)) <= motion.max_velocity[0] * (1 + 1e-6)
+    assert np.max(np.abs(trajectory.acceleration)) <= motion.max_acceleration[0] * (1 + 1e-6)
+    # time-optimal: the largest slider move at full speed is a lower bound on the duration
+    assert trajectory.duration >= np.max(np.abs(motion.goal - motion.start)) / motion.max_velocity[0]
+    scores = ss.score_motion(inst, result.x, trajectory)
+    assert scores["motion_duration_s"] == trajectory.duration
+    assert scores["motion_drift_mm"] > 0 and np.isfinite(scores["motion_drift_mm"])
