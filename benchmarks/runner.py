@@ -8,6 +8,7 @@ sent to the same worker where possible, so build and warm-up happen once.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing as mp
 import os
@@ -25,13 +26,36 @@ from benchmarks.worker import base_row
 log = logging.getLogger("ocsuite")
 
 
+def redirect_c_output(path: str) -> None:
+    """Send this process's stdout and stderr (file descriptors 1 and 2) to ``path``:
+    solver libraries print from C, past Python's sys.stdout."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
+
+
+@contextlib.contextmanager
+def c_output_to(path: str):
+    """Temporarily redirect file descriptors 1 and 2 (see :func:`redirect_c_output`)."""
+    saved = os.dup(1), os.dup(2)
+    try:
+        redirect_c_output(path)
+        yield
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        os.close(saved[0])
+        os.close(saved[1])
+
+
 def _worker_main(conn, plugins: list[str], output_path: str | None) -> None:
     if output_path:
-        # solver libraries print from C; keep that out of the terminal and the pipe
-        fd = os.open(output_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
-        os.dup2(fd, 1)
-        os.dup2(fd, 2)
-        os.close(fd)
+        redirect_c_output(output_path)
     import solvers
     from benchmarks.worker import Cache, run_case
 
