@@ -16,7 +16,6 @@ THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"
 PACKAGES = ("casadi", "scipy", "numpy", "osqp", "qpsolvers", "toppra", "ruckig", "pandas",
             "pyarrow", "matplotlib", "jsonschema", "tqdm", "clarabel", "daqp", "highspy",
             "piqp", "proxsuite", "quadprog", "scs", "ecos", "cvxopt")
-REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
 def pin_threads() -> dict:
@@ -33,7 +32,7 @@ def new_run_id() -> str:
 
 def _git(*args: str) -> str | None:
     try:
-        out = subprocess.run(["git", *args], cwd=REPO_ROOT, capture_output=True, text=True, timeout=10)
+        out = subprocess.run(["git", *args], cwd=os.getcwd(), capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
         return None
     return out.stdout.strip() if out.returncode == 0 else None
