@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from benchmarks.figures import FIGURES
 from benchmarks.store import load_results
 from solvers.base import STATUSES
 
@@ -66,7 +67,29 @@ def instance_table(frame: pd.DataFrame) -> str:
     return _table(["instance", "sense", "successful rows", "best objective (backend, formulation)", "median objective"], rows)
 
 
-def render(frame: pd.DataFrame, info: dict) -> str:
+def slider_planning_table(frame: pd.DataFrame) -> str:
+    """Per instance, formulation, backend and smoother: the scores of the planning issue."""
+    cols = ["metric_mean_max_stiffness_index", "metric_loss_vs_raw_pct", "metric_largest_step_mm",
+            "metric_step_limit_mm", "metric_velocity_limit_ratio", "metric_acceleration_limit_ratio",
+            "metric_jerk_limit_ratio", "metric_duration_s", "metric_path_deviation_max_mm",
+            "metric_failed_points"]
+    rows = []
+    keys = ["instance", "formulation", "backend", "settings", "smoother"]
+    for key, group in frame.groupby(keys, sort=True):
+        first = group.iloc[0]
+        rows.append([*key, f"{int(group['success'].sum())}/{len(group)}",
+                     _fmt(group["solve_time_s"].median() * 1e3)]
+                    + [_fmt(float(first[c])) if c in group and pd.notna(first[c]) else "-" for c in cols])
+    header = keys + ["success", "median solve (ms)", "mean eq. 10", "loss vs raw (%)", "largest step (mm)",
+                     "step limit (mm)", "|v|/V", "|a|/A", "|j|/J", "duration (s)", "path deviation (mm)",
+                     "failed points"]
+    return _table(header, rows)
+
+
+PROBLEM_TABLES = {"slider_planning": ("Paths", slider_planning_table)}
+
+
+def render(frame: pd.DataFrame, info: dict, figures: dict | None = None) -> str:
     parts = [f"# Run {info.get('run_id', '?')}: suite {info.get('suite', '?')}", ""]
     parts.append(f"{len(frame)} rows; commit {info.get('git_commit') or 'unknown'}"
                  f"{' (dirty)' if info.get('git_dirty') else ''}; {info.get('cpu_model', '?')}, "
@@ -78,6 +101,12 @@ def render(frame: pd.DataFrame, info: dict) -> str:
     for problem, group in frame.groupby("problem", sort=True):
         parts += ["", f"## {problem}", "", "### Backends", "", backend_table(group), "",
                   "### Instances", "", instance_table(group)]
+        if problem in PROBLEM_TABLES:
+            title, table = PROBLEM_TABLES[problem]
+            parts += ["", f"### {title}", "", table(group)]
+        if figures and figures.get(problem):
+            parts += ["", "### Figures", ""]
+            parts += [f"![{title}]({path.name})" for title, path in figures[problem]]
     return "\n".join(parts) + "\n"
 
 
@@ -85,6 +114,8 @@ def write_report(run_dir: Path, out: Path | None = None) -> Path:
     frame, info = load_results(run_dir)
     out_dir = Path(out) if out else Path(run_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    figures = {problem: draw(frame, Path(run_dir), out_dir)
+               for problem, draw in FIGURES.items() if problem in set(frame["problem"])}
     path = out_dir / "report.md"
-    path.write_text(render(frame, info))
+    path.write_text(render(frame, info, figures))
     return path

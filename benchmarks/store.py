@@ -17,7 +17,12 @@ from pathlib import Path
 
 import pandas as pd
 
-from benchmarks.worker import CORE_COLUMNS, EXTRA_COLUMNS
+import hashlib
+
+import numpy as np
+
+from benchmarks.worker import ARTIFACTS_KEY, CORE_COLUMNS, EXTRA_COLUMNS
+from problems import get_problem, problem_names
 from problems.errors import InputError
 
 
@@ -40,15 +45,20 @@ def write_json_atomic(path: Path, doc) -> None:
 
 
 def rows_to_frame(rows: list[dict]) -> pd.DataFrame:
+    """The results table: core columns, extras, other columns, then sorted metrics; each
+    problem's ``derive`` hook adds the columns that compare rows with each other."""
     frame = pd.DataFrame(rows)
+    for col in ("verified", "success"):
+        if col in frame:
+            frame[col] = frame[col].fillna(False).astype(bool)
+    for problem in sorted(frame["problem"].dropna().unique()) if "problem" in frame else []:
+        derive = getattr(get_problem(problem), "derive", None) if problem in problem_names() else None
+        if derive is not None:
+            frame = derive(frame)
     metrics = sorted(c for c in frame.columns if c.startswith("metric_"))
     others = sorted(c for c in frame.columns if c not in CORE_COLUMNS + EXTRA_COLUMNS and c not in metrics)
     columns = [c for c in CORE_COLUMNS + EXTRA_COLUMNS if c in frame.columns] + others + metrics
-    frame = frame.reindex(columns=columns)
-    for col in ("verified", "success"):
-        if col in frame:
-            frame[col] = frame[col].astype(bool)
-    return frame
+    return frame.reindex(columns=columns)
 
 
 class RunStore:
@@ -114,7 +124,18 @@ class RunStore:
     def done_case_ids(self) -> set[str]:
         return {row["case_id"] for row in self._rows}
 
+    def artifact_path(self, case_id: str) -> Path:
+        return self.dir / "artifacts" / f"{hashlib.sha1(case_id.encode()).hexdigest()[:16]}.npz"
+
     def append(self, row: dict) -> None:
+        artifacts = row.pop(ARTIFACTS_KEY, None)
+        if artifacts:
+            path = self.artifact_path(row["case_id"])
+            path.parent.mkdir(exist_ok=True)
+            tmp = path.with_suffix(".tmp.npz")
+            np.savez_compressed(tmp, **artifacts)
+            os.replace(tmp, path)
+            row["artifact"] = str(path.relative_to(self.dir))
         if self._fh is None:
             self._fh = self.rows_path.open("a", encoding="utf-8")
         clean = {k: _clean(v) for k, v in row.items()}

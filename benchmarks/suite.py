@@ -24,7 +24,6 @@ from solvers.base import SETTINGS
 
 SUITE_DIR = Path(__file__).resolve().parent
 DEFAULT_SUITE = "smoke"
-MOTION_KIND = "point-to-point"
 
 _names = {"type": "array", "minItems": 1, "items": {"type": "string", "minLength": 1}}
 SUITE_SCHEMA = {
@@ -147,7 +146,7 @@ def expand_entry(problem_path: Path, instances: list[Instance], entry: dict, sel
                     continue
                 for setting in settings:
                     for smoother in smoother_names:
-                        if MOTION_KIND not in solvers.get_smoother(smoother).kinds:
+                        if problem.MOTION_KIND not in solvers.get_smoother(smoother).kinds:
                             continue
                         for repeat in range(repeats):
                             cid = case_id(inst.problem, inst.name, formulation, backend, setting, smoother, repeat)

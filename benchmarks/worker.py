@@ -26,6 +26,7 @@ CORE_COLUMNS = (
 )
 EXTRA_COLUMNS = ("case_id", "objective_sense", "backend_solve_time_s", "executor", "workers")
 SUCCESS_STATUSES = ("optimal", "feasible")
+ARTIFACTS_KEY = "_artifacts"  # arrays travel with the row to the store, never into the table
 
 
 def base_row(case: dict) -> dict:
@@ -111,9 +112,12 @@ def _run(case: dict, cache: Cache, row: dict) -> None:
     row.update(verified=check.verified, objective=check.objective,
                primal_residual=check.primal_residual)
     row.update({f"metric_{k}": v for k, v in check.metrics.items()})
+    artifacts = dict(check.artifacts)
+    if artifacts:
+        row[ARTIFACTS_KEY] = artifacts  # completed in place by the smoother below
 
     if smoother.name != "none":
-        motion = problem.motion(instance, result.x)
+        motion = problem.motion(instance, formulation_name, result.x)
         t = time.perf_counter()
         try:
             trajectory = smoother.smooth(motion)
@@ -122,4 +126,7 @@ def _run(case: dict, cache: Cache, row: dict) -> None:
             row["message"] = f"smoother: {_first_line(err)}"
             return
         row["smooth_time_s"] = time.perf_counter() - t
-        row.update({f"metric_{k}": v for k, v in problem.score_motion(instance, result.x, trajectory).items()})
+        scores = problem.score_motion(instance, formulation_name, result.x, trajectory)
+        row.update({f"metric_{k}": v for k, v in scores.items()})
+        if artifacts:
+            artifacts.update(smoothed_t=trajectory.t, smoothed_position=trajectory.position)

@@ -1,11 +1,13 @@
 """Paper problems: models, problem definitions and their declarative instance files.
 
-A problem module exposes ``NAME``, ``SCHEMA`` (JSON schema of its instance file),
-``expand(doc, source) -> [Instance]``, ``formulations(instance)``,
+A problem module exposes ``NAME``, ``MOTION_KIND`` (what its smoothers receive),
+``SCHEMA`` (JSON schema of its instance file), ``expand(doc, source) -> [Instance]``,
+``formulations(instance)``, ``formulation_kind(formulation)``,
+``formulation_key(instance, formulation)`` (equal keys share one built solver),
 ``objective_sense(instance)``, ``build(instance, formulation)`` (a formulation of
-problems.formulation), ``data(instance, formulation)``, ``verify(instance,
-formulation, x)``, ``motion(instance, x)`` and ``score_motion(instance, x, trajectory)``.
-Problems know nothing about backends.
+problems.formulation), ``data(instance, formulation)``, ``verify(instance, formulation,
+x) -> Verification``, ``motion(instance, formulation, x)`` and ``score_motion(instance,
+formulation, x, trajectory)``. Problems know nothing about backends.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from types import ModuleType
 
 PROBLEMS = {
     "stiffness_shaping": "problems.stiffness_shaping",
+    "slider_planning": "problems.slider_planning",
 }
 
 

@@ -7,14 +7,20 @@ that change from one instance to the next travel separately as ``NLPData``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
 
 @dataclass(frozen=True)
 class NLP:
-    """min f(x, p) s.t. lbg <= g(x, p) <= ubg, lbx <= x <= ubx, with CasADi symbols."""
+    """min f(x, p) s.t. lbg <= g(x, p) <= ubg, lbx <= x <= ubx, with CasADi symbols.
+
+    ``kind`` is ``nlp``, or ``ocp`` when x and g are ordered stage by stage as an optimal
+    control problem (x_0, u_0, x_1, ...; each stage's gap constraints
+    x_{k+1} - f(x_k, u_k) = 0 followed by its path constraints), which structure-exploiting
+    solvers such as fatrop and hpipm need.
+    """
 
     key: str
     x: Any
@@ -25,15 +31,36 @@ class NLP:
     ubx: np.ndarray
     lbg: np.ndarray
     ubg: np.ndarray
-    kind: str = field(default="nlp", init=False)
+    kind: str = "nlp"
 
 
 @dataclass(frozen=True)
 class NLPData:
-    """Parameter values and initial guess for one instance of an :class:`NLP`."""
+    """Parameter values and initial guess for one instance of an :class:`NLP`;
+    ``lbx``/``ubx`` replace the formulation's bounds when given."""
 
     p: np.ndarray
     x0: np.ndarray
+    lbx: np.ndarray | None = None
+    ubx: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class NLPSequence:
+    """A chain of solves of one :class:`NLP` (kind ``nlp-sequence``): step k's data
+    depends on the answers of the steps before it (warm starts, rate limits)."""
+
+    key: str
+    nlp: NLP
+    kind: str = field(default="nlp-sequence", init=False)
+
+
+@dataclass(frozen=True)
+class SequenceData:
+    """``step(k, answers)`` gives step k's :class:`NLPData` from the answers of steps < k."""
+
+    count: int
+    step: Callable[[int, list], NLPData]
 
 
 @dataclass(frozen=True)
@@ -50,6 +77,19 @@ class PointToPoint:
 
 
 @dataclass(frozen=True)
+class PathMotion:
+    """Waypoints (N, dof) reached at ``times`` (the time law), with per-joint limits."""
+
+    waypoints: np.ndarray
+    times: np.ndarray
+    max_velocity: np.ndarray
+    max_acceleration: np.ndarray
+    max_jerk: np.ndarray
+    sample_rate_hz: float
+    kind: str = field(default="path", init=False)
+
+
+@dataclass(frozen=True)
 class SampledTrajectory:
     """A smoothed motion sampled at ``t`` (s): positions, velocities, accelerations (N, dof)."""
 
@@ -61,3 +101,15 @@ class SampledTrajectory:
     @property
     def duration(self) -> float:
         return float(self.t[-1]) if len(self.t) else 0.0
+
+
+@dataclass(frozen=True)
+class Verification:
+    """A problem's own check of an answer: ``metrics`` become ``metric_<name>`` columns;
+    ``artifacts`` (arrays) are stored beside the row for figures."""
+
+    verified: bool
+    objective: float
+    primal_residual: float
+    metrics: dict
+    artifacts: dict = field(default_factory=dict)

@@ -26,17 +26,17 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from problems.cable_robot import CableRobot, cable_state, stiffness_entries
 from problems.errors import InputError
-from problems.formulation import NLP, NLPData, PointToPoint, SampledTrajectory
+from problems.formulation import NLP, NLPData, PointToPoint, SampledTrajectory, Verification
 from problems.instances import Instance, key_path
 
 NAME = "stiffness_shaping"
+MOTION_KIND = "point-to-point"
 OBJECTIVES = {
     # objective -> (formulations, sense of the paper's criterion)
     "isotropic": (("smooth", "eq8"), "min"),
@@ -241,7 +241,8 @@ def objective_sense(instance: Instance) -> str:
     return OBJECTIVES[instance.data["objective"]][1]
 
 
-def _objective_scale(robot: CableRobot) -> float:
+def objective_scale(robot: CableRobot) -> float:
+    """eq. 10 is divided by the squared mean spring rate so that the NLP objective is O(1)."""
     return float(np.mean(robot.spring_rates) ** 2)
 
 
@@ -255,22 +256,19 @@ def formulation_key(instance: Instance, formulation: str) -> str:
     return f"{NAME}:{formulation}:{d['redundancy']}:{d['extension_margin_mm']}:{sorted(d['robot'].items())}"
 
 
-def build(instance: Instance, formulation: str) -> NLP:
-    """The parametric NLP of eq. 7 for this robot, objective, formulation and mode."""
+def point_terms(robot: CableRobot, l1, l2, point, w, u, formulation: str):
+    """Symbolic (objective, equilibrium residual (2,), extensions (3,)) at one point.
+
+    ``l1``, ``l2`` (3,) sliders, ``point`` the end-effector x_e, ``w`` the external force,
+    ``u`` eq. 9's direction: the NLP of eq. 7 with the criterion of ``formulation``.
+    """
     import casadi as ca
 
-    d = instance.data
-    robot = robot_of(instance)
-    full = d["redundancy"] == "full"
-    x = ca.SX.sym("l", 6 if full else 3)
-    p = ca.SX.sym("p", 9)
-    l1 = x[0::2] if full else x
-    l2 = x[1::2] if full else p[6:9]
     vertices, directions = robot.vertices, robot.side_directions
     pulley_x = ca.DM(vertices[:, 0]) + l2 * ca.DM(directions[:, 0])
     pulley_y = ca.DM(vertices[:, 1]) + l2 * ca.DM(directions[:, 1])
     dist, ux, uy, delta, f = cable_state(
-        pulley_x, pulley_y, p[0], p[1], l1, l2,
+        pulley_x, pulley_y, point[0], point[1], l1, l2,
         ca.DM(robot.rest_lengths), ca.DM(robot.spring_rates), ca.sqrt,
     )
     kxx, kxy, kyy = (ca.sum1(e) for e in stiffness_entries(dist, ux, uy, f, ca.DM(robot.spring_rates)))
@@ -279,22 +277,41 @@ def build(instance: Instance, formulation: str) -> NLP:
     elif formulation == "eq8":
         objective = condition_number(kxx, kxy, kyy, ca.sqrt)
     elif formulation == "squared":
-        objective = alignment_squared(kxx, kxy, kyy, p[4], p[5], ca.sqrt)
+        objective = alignment_squared(kxx, kxy, kyy, u[0], u[1], ca.sqrt)
     elif formulation == "eq9":
-        objective = ca.sqrt(ca.fmax(alignment_squared(kxx, kxy, kyy, p[4], p[5], ca.sqrt), 0.0))
+        objective = ca.sqrt(ca.fmax(alignment_squared(kxx, kxy, kyy, u[0], u[1], ca.sqrt), 0.0))
     elif formulation == "eq10":
-        objective = -max_stiffness_index(kxx, kxy, kyy) / _objective_scale(robot)
+        objective = -max_stiffness_index(kxx, kxy, kyy) / objective_scale(robot)
     else:
         raise ValueError(f"formulation: unknown {formulation!r}")
-    g = ca.vertcat(ca.sum1(f * ux) + p[2], ca.sum1(f * uy) + p[3], delta)
+    equilibrium = ca.vertcat(ca.sum1(f * ux) + w[0], ca.sum1(f * uy) + w[1])
+    return objective, equilibrium, delta
+
+
+def point_nlp(robot: CableRobot, formulation: str, redundancy: str, margin: float, key: str) -> NLP:
+    """The parametric NLP of eq. 7, p = (x_e, y_e, w_x, w_y, u_x, u_y, l_12, l_22, l_32)."""
+    import casadi as ca
+
+    full = redundancy == "full"
+    x = ca.SX.sym("l", 6 if full else 3)
+    p = ca.SX.sym("p", 9)
+    l1 = x[0::2] if full else x
+    l2 = x[1::2] if full else p[6:9]
+    objective, equilibrium, delta = point_terms(robot, l1, l2, p[0:2], p[2:4], p[4:6], formulation)
     lo, hi = robot.slider_range
     n = x.numel()
     return NLP(
-        key=formulation_key(instance, formulation), x=x, p=p, f=objective, g=g,
+        key=key, x=x, p=p, f=objective, g=ca.vertcat(equilibrium, delta),
         lbx=np.full(n, lo), ubx=np.full(n, hi),
-        lbg=np.array([0.0, 0.0] + [d["extension_margin_mm"]] * 3),
+        lbg=np.array([0.0, 0.0] + [margin] * 3),
         ubg=np.array([0.0, 0.0] + [robot.max_extension] * 3),
     )
+
+
+def build(instance: Instance, formulation: str) -> NLP:
+    d = instance.data
+    return point_nlp(robot_of(instance), formulation, d["redundancy"], d["extension_margin_mm"],
+                     formulation_key(instance, formulation))
 
 
 def _direction(instance: Instance) -> np.ndarray:
@@ -321,14 +338,6 @@ def sliders(instance: Instance, x: np.ndarray) -> np.ndarray:
 
 
 # -- verification and scoring -------------------------------------------------------------
-@dataclass(frozen=True)
-class Verification:
-    verified: bool
-    objective: float
-    primal_residual: float
-    metrics: dict
-
-
 def stiffness_metrics(K: np.ndarray, u: np.ndarray) -> dict:
     """Eigen-analysis of K with numpy (independent of the formulations' closed forms)."""
     eigenvalues, vectors = np.linalg.eigh(K)
@@ -403,7 +412,7 @@ def initial_metrics(instance: Instance) -> dict:
 
 
 # -- transition motion --------------------------------------------------------------------
-def motion(instance: Instance, x: np.ndarray) -> PointToPoint:
+def motion(instance: Instance, formulation: str, x: np.ndarray) -> PointToPoint:
     """Rest-to-rest motion of all six sliders from the initial configuration to the optimum."""
     m = instance.data["motion"]
     start = np.asarray(instance.data["initial_sliders_mm"], dtype=float).reshape(-1)
@@ -417,7 +426,7 @@ def motion(instance: Instance, x: np.ndarray) -> PointToPoint:
     )
 
 
-def score_motion(instance: Instance, x: np.ndarray, trajectory: SampledTrajectory) -> dict:
+def score_motion(instance: Instance, formulation: str, x: np.ndarray, trajectory: SampledTrajectory) -> dict:
     """Duration and end-effector drift along the smoothed transition.
 
     At every sample the end-effector position is found by forward kinetostatics

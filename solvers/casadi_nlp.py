@@ -1,4 +1,6 @@
-"""CasADi ``nlpsol`` plugins for kind ``nlp``: ipopt, sqpmethod (qpOASES), qrsqp and bonmin.
+"""CasADi ``nlpsol`` plugins: ipopt and bonmin (sparse, kinds ``nlp``, ``nlp-sequence``,
+``ocp``), sqpmethod with qpOASES and qrsqp (dense QPs: ``nlp``, ``nlp-sequence``), and the
+stage-structured fatrop and sqpmethod with hpipm (``ocp`` only).
 
 blocksqp is left out: the pip wheel lacks the HSL library (ma27) it needs.
 
@@ -10,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from solvers.base import Backend, SolveResult
+from solvers.base import NLPBackend, SolveResult
 
 _QUIET_QPOASES = {"printLevel": "none", "error_on_fail": False}
 _SQP_COMMON = {"qpsol": "qpoases", "qpsol_options": _QUIET_QPOASES, "print_header": False,
@@ -20,6 +22,12 @@ _QRSQP_COMMON = {"qpsol_options": {"print_iter": False, "print_header": False, "
                  "print_header": False, "print_iteration": False, "error_on_fail": False}
 _BONMIN_COMMON = {"bonmin.print_level": 0, "bonmin.bb_log_level": 0, "bonmin.nlp_log_level": 0,
                   "bonmin.sb": "yes"}
+_FATROP_COMMON = {"structure_detection": "auto", "fatrop.print_level": 0}
+# hpipm needs a convex QP: the indefinite Hessian of eq. 10 is made convex by reflecting
+# its negative eigenvalues
+_HPIPM_COMMON = {"qpsol": "hpipm", "qpsol_options": {"error_on_fail": False},
+                 "convexify_strategy": "eigen-reflect", "max_iter": 300, "print_header": False,
+                 "print_iteration": False, "print_status": False, "error_on_fail": False}
 # settings profile -> nlpsol options, per plugin (the one place options are mapped)
 OPTIONS = {
     "ipopt": {
@@ -34,6 +42,14 @@ OPTIONS = {
         "default": {**_QRSQP_COMMON, "tol_pr": 1e-8, "tol_du": 1e-8, "max_iter": 200},
         "high_accuracy": {**_QRSQP_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11, "max_iter": 500},
     },
+    "fatrop": {
+        "default": {**_FATROP_COMMON, "fatrop.tol": 1e-6},
+        "high_accuracy": {**_FATROP_COMMON, "fatrop.tol": 1e-9},
+    },
+    "sqpmethod-hpipm": {
+        "default": {**_HPIPM_COMMON, "tol_pr": 1e-8, "tol_du": 1e-8},
+        "high_accuracy": {**_HPIPM_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11},
+    },
     "bonmin": {
         "default": {**_BONMIN_COMMON, "bonmin.tol": 1e-8, "bonmin.constr_viol_tol": 1e-7},
         "high_accuracy": {**_BONMIN_COMMON, "bonmin.tol": 1e-11, "bonmin.constr_viol_tol": 1e-10},
@@ -43,6 +59,8 @@ _BASE = {
     "ipopt": {"ipopt.print_level": 0, "ipopt.sb": "yes", "error_on_fail": False},
     "sqpmethod": {},
     "qrsqp": {},
+    "fatrop": {"error_on_fail": False},
+    "sqpmethod-hpipm": {},
     "bonmin": {"error_on_fail": False},
 }
 
@@ -62,18 +80,22 @@ def status_of(plugin: str, stats: dict) -> str:
 
 
 class CasadiSolver:
-    def __init__(self, plugin: str, formulation, settings: str):
+    def __init__(self, plugin: str, options_key: str, formulation, settings: str):
         import casadi as ca
 
         self.plugin = plugin
         self.f = formulation
-        opts = {"print_time": False, "record_time": True, **_BASE[plugin], **OPTIONS[plugin][settings]}
+        opts = {"print_time": False, "record_time": True, **_BASE[options_key], **OPTIONS[options_key][settings]}
+        if plugin == "fatrop":
+            opts["equality"] = [bool(e) for e in formulation.lbg == formulation.ubg]
         nlp = {"x": formulation.x, "p": formulation.p, "f": formulation.f, "g": formulation.g}
         self.solver = ca.nlpsol(f"ocsuite_{plugin}", plugin, nlp, opts)
 
     def solve(self, data) -> SolveResult:
         f = self.f
-        sol = self.solver(x0=data.x0, p=data.p, lbx=f.lbx, ubx=f.ubx, lbg=f.lbg, ubg=f.ubg)
+        lbx = f.lbx if data.lbx is None else data.lbx
+        ubx = f.ubx if data.ubx is None else data.ubx
+        sol = self.solver(x0=data.x0, p=data.p, lbx=lbx, ubx=ubx, lbg=f.lbg, ubg=f.ubg)
         stats = self.solver.stats()
         iterations = stats.get("iter_count")
         return SolveResult(
@@ -85,13 +107,14 @@ class CasadiSolver:
         )
 
 
-class CasadiNLPBackend(Backend):
-    kinds = ("nlp",)
+class CasadiNLPBackend(NLPBackend):
     packages = ("casadi",)
 
-    def __init__(self, plugin: str):
+    def __init__(self, plugin: str, name: str | None = None, kinds: tuple[str, ...] = ("nlp", "nlp-sequence")):
         self.plugin = plugin
-        self.name = f"casadi-{plugin}"
+        self.options_key = name or plugin
+        self.name = f"casadi-{name or plugin}"
+        self.kinds = kinds
 
     def available(self) -> bool:
         if not super().available():
@@ -100,8 +123,19 @@ class CasadiNLPBackend(Backend):
 
         return bool(ca.has_nlpsol(self.plugin))
 
-    def build(self, formulation, settings: str) -> CasadiSolver:
-        return CasadiSolver(self.plugin, formulation, settings)
+    def build_nlp(self, nlp, settings: str) -> CasadiSolver:
+        return CasadiSolver(self.plugin, self.options_key, nlp, settings)
 
 
-BACKENDS = [CasadiNLPBackend(p) for p in OPTIONS]
+SPARSE = ("nlp", "nlp-sequence", "ocp")
+BACKENDS = [
+    CasadiNLPBackend("ipopt", kinds=SPARSE),
+    # dense QP subproblems (qpOASES, QRQP): small NLPs only; a whole-path transcription
+    # of 36 points already takes over 30 s
+    CasadiNLPBackend("sqpmethod"),
+    CasadiNLPBackend("qrsqp"),
+    CasadiNLPBackend("bonmin", kinds=SPARSE),
+    # stage-structured solvers: only formulations of kind "ocp"
+    CasadiNLPBackend("fatrop", kinds=("ocp",)),
+    CasadiNLPBackend("sqpmethod", name="sqpmethod-hpipm", kinds=("ocp",)),
+]

@@ -11,7 +11,7 @@ import warnings
 
 import numpy as np
 
-from solvers.base import Backend, SolveResult
+from solvers.base import NLPBackend, SolveResult
 
 OPTIONS = {
     "slsqp": {
@@ -61,7 +61,7 @@ class ScipySolver:
         def jac(x):
             return np.asarray(self._g(x, p)[1], dtype=float)
 
-        bounds = Bounds(f.lbx, f.ubx)
+        bounds = Bounds(f.lbx if data.lbx is None else data.lbx, f.ubx if data.ubx is None else data.ubx)
         if self.method == "slsqp":
             constraints = [
                 {"type": "eq", "fun": lambda x: g(x)[self.eq] - f.lbg[self.eq], "jac": lambda x: jac(x)[self.eq]},
@@ -88,16 +88,15 @@ class ScipySolver:
         )
 
 
-class ScipyNLPBackend(Backend):
-    kinds = ("nlp",)
+class ScipyNLPBackend(NLPBackend):
     packages = ("scipy", "casadi")
 
     def __init__(self, method: str):
         self.method = method
         self.name = f"scipy-{method}"
 
-    def build(self, formulation, settings: str) -> ScipySolver:
-        return ScipySolver(self.method, formulation, settings)
+    def build_nlp(self, nlp, settings: str) -> ScipySolver:
+        return ScipySolver(self.method, nlp, settings)
 
 
 BACKENDS = [ScipyNLPBackend(m) for m in OPTIONS]

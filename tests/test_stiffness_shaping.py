@@ -104,7 +104,7 @@ def test_one_built_solver_serves_the_whole_grid(instances, monkeypatch):
 def test_ruckig_transition_respects_limits_and_reports_drift(instances):
     inst = instances["centre-isotropic-full"]
     result, _ = solve(inst, "smooth")
-    motion = ss.motion(inst, result.x)
+    motion = ss.motion(inst, "smooth", result.x)
     trajectory = solvers.get_smoother("ruckig").smooth(motion)
     assert np.allclose(trajectory.position[0], motion.start)
     assert np.allclose(trajectory.position[-1], motion.goal, atol=1e-6)
@@ -112,6 +112,6 @@ def test_ruckig_transition_respects_limits_and_reports_drift(instances):
     assert np.max(np.abs(trajectory.acceleration)) <= motion.max_acceleration[0] * (1 + 1e-6)
     # time-optimal: the largest slider move at full speed is a lower bound on the duration
     assert trajectory.duration >= np.max(np.abs(motion.goal - motion.start)) / motion.max_velocity[0]
-    scores = ss.score_motion(inst, result.x, trajectory)
+    scores = ss.score_motion(inst, "smooth", result.x, trajectory)
     assert scores["motion_duration_s"] == trajectory.duration
     assert scores["motion_drift_mm"] > 0 and np.isfinite(scores["motion_drift_mm"])

@@ -1,0 +1,143 @@
+"""Trajectory-constrained slider planning (seed 000, Section IV): Figs. 7-8 claims."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import solvers
+from benchmarks.cli import main
+from problems import slider_planning as sp
+from problems.instances import INSTANCE_DIR, load_instance_file
+
+FILE = INSTANCE_DIR / "slider_planning.toml"
+
+
+@pytest.fixture(scope="module")
+def plans():
+    return {inst.name: inst for inst in load_instance_file(FILE)}
+
+
+def solve(instance, formulation, backend):
+    built = solvers.get_backend(backend).build(sp.build(instance, formulation), "default")
+    result = built.solve(sp.data(instance, formulation))
+    return result, sp.verify(instance, formulation, result.x)
+
+
+@pytest.fixture(scope="module")
+def circle(plans):
+    """circle-360, every formulation solved with Ipopt."""
+    inst = plans["circle-360"]
+    return inst, {f: solve(inst, f, b) for f, b in (("raw", "casadi-ipopt"), ("rate-limited", "casadi-ipopt"),
+                                                     ("transcription", "casadi-ipopt"))}
+
+
+def test_circle_starts_at_minus_60_and_runs_counter_clockwise(plans):
+    points, tangents, closed = sp.path_points(plans["circle-360"].data["path"], 360)
+    assert closed and np.allclose(points[0], [-60.0, 0.0])
+    assert np.allclose(np.linalg.norm(points, axis=1), 60.0)
+    assert points[1][1] < 0  # from (-60, 0) counter-clockwise goes down first
+    assert points[0][0] * points[1][1] - points[0][1] * points[1][0] > 0
+    assert np.allclose(np.einsum("ij,ij->i", points, tangents), 0.0)
+    assert sp.time_step(plans["circle-360"]) == pytest.approx(0.1)
+
+
+def test_raw_jumps_limited_formulations_keep_the_step_limit(circle):
+    inst, results = circle
+    limit = inst.data["limits"]["max_velocity_mm_s"] * sp.time_step(inst)
+    raw = results["raw"][1]
+    assert raw.verified and raw.metrics["failed_points"] == 0
+    assert raw.metrics["largest_step_mm"] > 5 * limit
+    for formulation in ("rate-limited", "transcription"):
+        check = results[formulation][1]
+        assert check.verified, formulation
+        assert check.metrics["largest_step_mm"] <= limit + inst.data["tolerances"]["bounds_mm"]
+        assert check.metrics["total_variation_mm"] < raw.metrics["total_variation_mm"]
+    # the transcription also holds the acceleration limit on its waypoints
+    assert results["transcription"][1].metrics["acceleration_limit_ratio"] <= 1.0 + 1e-6
+
+
+def test_rate_limits_cost_little_stiffness(circle):
+    _, results = circle
+    raw = results["raw"][1].metrics["mean_max_stiffness_index"]
+    for formulation in ("rate-limited", "transcription"):
+        assert results[formulation][1].metrics["mean_max_stiffness_index"] >= 0.95 * raw
+
+
+def test_toppra_keeps_limits_and_the_circle(circle):
+    inst, results = circle
+    result, _ = results["rate-limited"]
+    motion = sp.motion(inst, "rate-limited", result.x)
+    trajectory = solvers.get_smoother("toppra").smooth(motion)
+    scores = sp.score_motion(inst, "rate-limited", result.x, trajectory)
+    assert scores["velocity_limit_ratio"] <= 1.01
+    assert scores["acceleration_limit_ratio"] <= 1.01
+    assert scores["path_deviation_max_mm"] <= 0.1
+    assert scores["forward_failures"] == 0
+    # the geometric path is kept: the samples pass through the first and last waypoints
+    assert np.allclose(trajectory.position[0], motion.waypoints[0], atol=1e-6)
+    assert np.allclose(trajectory.position[-1], motion.waypoints[-1], atol=1e-6)
+    assert np.allclose(np.diff(trajectory.t)[:-1], 1.0 / inst.data["sample_rate_hz"])
+
+
+def test_ruckig_follows_the_waypoints_jerk_limited(circle):
+    inst, results = circle
+    result, _ = results["rate-limited"]
+    motion = sp.motion(inst, "rate-limited", result.x)
+    trajectory = solvers.get_smoother("ruckig").smooth(motion)
+    scores = sp.score_motion(inst, "rate-limited", result.x, trajectory)
+    for name in ("velocity", "acceleration"):
+        assert scores[f"{name}_limit_ratio"] <= 1.0 + 1e-6
+    assert scores["jerk_limit_ratio"] <= 1.0 + 1e-3
+    assert np.allclose(trajectory.position[-1], motion.waypoints[-1], atol=1e-6)
+    assert np.isfinite(scores["path_deviation_max_mm"]) and scores["duration_s"] > 0
+
+
+def test_fatrop_answer_checked_by_the_model(plans):
+    inst = plans["circle-36"]
+    result, check = solve(inst, "transcription", "casadi-fatrop")
+    _, reference = solve(inst, "transcription", "casadi-ipopt")
+    assert check.verified and result.status == "optimal"
+    assert check.objective == pytest.approx(reference.objective, rel=1e-4)
+
+
+def test_unreachable_points_are_counted_not_fatal(plans):
+    base = plans["circle-36"]
+    wide = dataclasses.replace(base, data={**base.data, "path": {**base.data["path"], "radius_mm": 200.0}})
+    result, check = solve(wide, "raw", "casadi-ipopt")
+    assert result.status == "infeasible"
+    assert 0 < check.metrics["failed_points"] < 36
+    assert not check.verified
+
+
+def test_loss_against_raw_is_derived_from_the_rows():
+    import pandas as pd
+
+    frame = pd.DataFrame({
+        "problem": ["slider_planning"] * 3, "instance": ["c"] * 3,
+        "formulation": ["raw", "raw", "rate-limited"], "verified": [True, True, True],
+        "metric_mean_max_stiffness_index": [0.9, 1.0, 0.97],
+    })
+    out = sp.derive(frame)
+    assert out["metric_loss_vs_raw_pct"].tolist() == pytest.approx([10.0, 0.0, 3.0])
+
+
+GOOD = FILE.read_text()
+
+
+@pytest.mark.parametrize("change, expected", [
+    (("max_velocity_mm_s = 50.0", "max_velocity_mm_s = 0.0"), "limits.max_velocity_mm_s: expected a value > 0"),
+    (("max_jerk_mm_s3 = 2500.0", "max_jerk_mm_s3 = -1.0"), "limits.max_jerk_mm_s3: expected a value > 0"),
+    (("point_count = 36\n", "point_count = 0\n"), "instance[2].point_count: expected a value >= 2, got 0"),
+    (("radius_mm = 60.0", "radius_mm = 300.0"), "the path leaves the workspace"),
+    (("duration_s = 8.0", "duration_s = nan"), "instance[3].duration_s: expected a finite number"),
+    (('formulations = ["rate-limited"]', 'formulations = ["smooth"]'), "instance[1].formulations[0]: expected one of"),
+])
+def test_bad_planning_data_is_refused(tmp_path, capsys, change, expected):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(GOOD.replace(*change))
+    code = main(["run", "--problem-file", str(bad), "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert expected in err and str(bad) in err
+    assert not (tmp_path / "run").exists()
