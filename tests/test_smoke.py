@@ -20,7 +20,12 @@ def test_smoke_suite_runs_and_reports(tmp_path):
     iso = frame[(frame.instance == "centre-isotropic-full") & frame.success]
     assert (iso["metric_kappa"] <= 1.01).any()
     ruckig = frame[(frame.smoother == "ruckig") & frame.success]
-    assert len(ruckig) and ruckig["metric_motion_duration_s"].gt(0).all()
+    single = ruckig[ruckig.problem == "stiffness_shaping"]
+    assert len(single) and single["metric_motion_duration_s"].gt(0).all()
+    planned = frame[(frame.problem == "slider_planning") & frame.success]
+    assert {"none", "ruckig", "toppra"} <= set(planned.smoother)
+    assert planned.loc[planned.smoother != "none", "metric_duration_s"].gt(0).all()
+    assert planned["artifact"].notna().all()
     assert frame.loc[frame.smoother == "none", "smooth_time_s"].eq(0).all()
 
     first = run_cli("report", str(out), "--out", str(tmp_path / "a"))
@@ -29,6 +34,8 @@ def test_smoke_suite_runs_and_reports(tmp_path):
     text = (tmp_path / "a" / "report.md").read_text()
     assert text == (tmp_path / "b" / "report.md").read_text()
     assert "## stiffness_shaping" in text and "| casadi-ipopt | default |" in text
+    assert "![circle-36: slider trajectories](slider_planning_circle-36_sliders.png)" in text
+    assert (tmp_path / "a" / "slider_planning_circle-36_sliders.png").stat().st_size > 1000
 
 
 def test_list_shows_backends_and_availability():
