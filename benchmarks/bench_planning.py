@@ -1,0 +1,85 @@
+"""Benchmark: slider planning on the 360-point circle, per backend and formulation.
+
+    python -m benchmarks.bench_planning [--repeats 3] [--instance circle-360]
+
+For every available backend that accepts a formulation: build once, one untimed warm-up
+solve of the whole path, then ``--repeats`` timed solves; prints the median and min of
+the total and per path point, with each median as a ratio to the fastest backend of the
+same formulation. Then the smoothers on the rate-limited path of the fastest sequential
+backend (median and min over the repeats). Threads are pinned to 1 before numpy loads.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_name] = "1"
+
+import argparse  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+
+import solvers  # noqa: E402
+from benchmarks.runner import c_output_to  # noqa: E402
+from problems import slider_planning as sp  # noqa: E402
+from problems.instances import INSTANCE_DIR, load_instance_file  # noqa: E402
+
+
+def timed(fn, repeats: int) -> tuple[list[float], object]:
+    fn()  # warm-up, untimed
+    times, result = [], None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        result = fn()
+        times.append(time.perf_counter() - t)
+    return times, result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--instance", default="circle-360")
+    parser.add_argument("--backend", action="append", help="only these backends")
+    args = parser.parse_args()
+    inst = next(i for i in load_instance_file(INSTANCE_DIR / "slider_planning.toml") if i.name == args.instance)
+    count = inst.data["point_count"]
+    print(f"{inst.name}: {count} points, {args.repeats} timed solves after one warm-up, threads pinned to 1")
+    print(f"{'formulation':14s} {'backend':24s} {'median s':>9s} {'min s':>8s} {'ms/point':>9s} {'x best':>7s} {'build s':>8s} {'status':>10s} verified")
+    best_sequence = None
+    for formulation in sp.FORMULATIONS:
+        kind = sp.formulation_kind(formulation)
+        rows = []
+        for name, backend in sorted(solvers.backends().items()):
+            if kind not in backend.kinds or not backend.available() or (args.backend and name not in args.backend):
+                continue
+            with c_output_to(os.devnull):
+                t = time.perf_counter()
+                built = backend.build(sp.build(inst, formulation), "default")
+                build = time.perf_counter() - t
+                times, result = timed(lambda: built.solve(sp.data(inst, formulation)), args.repeats)
+            check = sp.verify(inst, formulation, result.x)
+            rows.append((name, statistics.median(times), min(times), build, result, check))
+        if not rows:
+            continue
+        fastest = min(r[1] for r in rows)
+        for name, median, low, build, result, check in sorted(rows, key=lambda r: r[1]):
+            print(f"{formulation:14s} {name:24s} {median:9.3f} {low:8.3f} {median / count * 1e3:9.3f} "
+                  f"{median / fastest:7.1f} {build:8.2f} {result.status:>10s} {check.verified}")
+        if formulation == "rate-limited":
+            verified = [r for r in rows if r[5].verified]
+            best_sequence = min(verified or rows, key=lambda r: r[1])
+    if best_sequence is None:
+        return
+    name, _, _, _, result, _ = best_sequence
+    motion = sp.motion(inst, "rate-limited", result.x)
+    for smoother in ("toppra", "ruckig"):
+        times, trajectory = timed(lambda: solvers.get_smoother(smoother).smooth(motion), args.repeats)
+        scores = sp.score_motion(inst, "rate-limited", result.x, trajectory)
+        print(f"smoother {smoother:7s} on the rate-limited path of {name}: median {statistics.median(times):.3f} s, "
+              f"min {min(times):.3f} s; |v|/V {scores['velocity_limit_ratio']:.4f}, |a|/A "
+              f"{scores['acceleration_limit_ratio']:.4f}, path deviation max {scores['path_deviation_max_mm']:.4f} mm")
+
+
+if __name__ == "__main__":
+    main()
