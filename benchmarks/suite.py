@@ -140,9 +140,10 @@ def expand_entry(problem_path: Path, instances: list[Instance], entry: dict, sel
         for formulation in problem.formulations(inst):
             if wanted and formulation not in wanted:
                 continue
-            kind = problem.formulation_kind(formulation)
+            kinds = problem.formulation_kind(formulation)
+            kinds = {kinds} if isinstance(kinds, str) else set(kinds)
             for backend in backend_names:
-                if kind not in solvers.get_backend(backend).kinds:
+                if not kinds & set(solvers.get_backend(backend).kinds):
                     continue
                 for setting in settings:
                     for smoother in smoother_names:

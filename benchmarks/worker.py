@@ -118,6 +118,9 @@ def _run(case: dict, cache: Cache, row: dict) -> None:
 
     if smoother.name != "none":
         motion = problem.motion(instance, formulation_name, result.x)
+        if motion is None:
+            row["message"] = "smoother: this instance has no motion to smooth"
+            return
         t = time.perf_counter()
         try:
             trajectory = smoother.smooth(motion)

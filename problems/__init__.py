@@ -18,6 +18,8 @@ from types import ModuleType
 PROBLEMS = {
     "stiffness_shaping": "problems.stiffness_shaping",
     "slider_planning": "problems.slider_planning",
+    "inverse_accommodation": "problems.inverse_accommodation",
+    "accommodation_region": "problems.accommodation_region",
 }
 
 

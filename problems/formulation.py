@@ -64,6 +64,35 @@ class SequenceData:
 
 
 @dataclass(frozen=True)
+class QP:
+    """min 1/2 x^T P x + q^T x s.t. G x <= h, A x = b, lb <= x <= ub (qpsolvers' convention,
+    dense arrays; None where absent). ``least_squares = (M, y)`` when the QP is the bounded
+    least-squares problem min |M x - y|^2 / 2 (then P = M^T M, q = -M^T y)."""
+
+    key: str
+    P: np.ndarray
+    q: np.ndarray
+    G: np.ndarray | None = None
+    h: np.ndarray | None = None
+    A: np.ndarray | None = None
+    b: np.ndarray | None = None
+    lb: np.ndarray | None = None
+    ub: np.ndarray | None = None
+    least_squares: tuple | None = None
+    kind: str = field(default="qp", init=False)
+
+
+@dataclass(frozen=True)
+class LPBatch:
+    """Independent LPs min c^T x s.t. A_ub x <= b_ub, A_eq x = b_eq, bounds (kind ``lp-batch``);
+    each entry of ``problems`` is a dict with those keys (scipy.optimize.linprog's names)."""
+
+    key: str
+    problems: list
+    kind: str = field(default="lp-batch", init=False)
+
+
+@dataclass(frozen=True)
 class PointToPoint:
     """A rest-to-rest joint motion for a smoother: start, goal and per-joint limits."""
 

@@ -37,7 +37,7 @@ class Smoother:
 
 class NoSmoother(Smoother):
     name = "none"
-    kinds = ("point-to-point", "path")
+    kinds = ("point-to-point", "path", "none")
 
     def smooth(self, motion) -> None:
         return None

@@ -1,0 +1,260 @@
+"""Centre-of-accommodation region of the planar wrist (seed 001, Section 4.2, Fig. 10).
+
+A task point (t_x, t_y) (platform frame) belongs to the region when some positive
+diagonal task-space matrix A_t = diag(d) gives a dominant joint-space matrix
+A_j = J diag(d) J^T (eq. 16). Per grid point that is an LP (kind ``lp-batch``):
+
+    max t  s.t.  A_ii(d) - sum_{m != i} s_im >= t,  s_im >= |A_im(d)|,  d_k >= t,
+                 d_1 + d_2 + d_3 = 1,  d >= 0,  -1 <= t <= 1,
+
+and the point is in the region when t > 0. For the fixed family of eq. 19,
+A_t = beta diag(3, 1, gamma), a vectorised closed form (:func:`family_region`) finds the
+points where every gamma of a range gives a dominant A_j = 3 M_x + M_y + gamma M_theta
+(eqs. 21-23). gamma = 0 itself is excluded: diag(3, 1, 0) is not positive definite and
+gives a dominant (boundary) A_j at every point, so the range starts just above 0.
+
+The paper's description of the region (Fig. 10): the parallelogram bounded by the axes
+of the left and right cylinders (lines EC, FB) and by two lines parallel to the middle
+cylinder (EB, CF). Verification re-checks every LP answer with the model and measures
+the region against that description.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from problems import accommodation as model
+from problems.errors import InputError
+from problems.formulation import LPBatch, Verification
+from problems.instances import Instance, key_path
+
+NAME = "accommodation_region"
+MOTION_KIND = "none"
+PAIRS = ((0, 1), (0, 2), (1, 2))
+REGION_T = 1e-9
+
+_axis = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
+INSTANCE_PROPERTIES = {
+    "name": {"type": "string", "minLength": 1},
+    "description": {"type": "string"},
+    "grid": {"type": "object", "additionalProperties": False, "required": ["x", "y"],
+             "properties": {"x": _axis, "y": _axis}},
+    "closed_form_grid": {"type": "object", "additionalProperties": False, "required": ["x", "y"],
+                         "properties": {"x": _axis, "y": _axis}},
+    "family_diagonal": {"type": "array", "items": {"type": "number", "minimum": 0}, "minItems": 2, "maxItems": 2},
+    "family_gamma_range": {"type": "array", "items": {"type": "number", "exclusiveMinimum": 0}, "minItems": 2, "maxItems": 2},
+    "tolerances": {"type": "object", "additionalProperties": False, "required": ["lp"],
+                   "properties": {"lp": {"type": "number", "exclusiveMinimum": 0}}},
+}
+SCHEMA = {
+    "type": "object", "additionalProperties": False, "required": ["problem", "instance"],
+    "properties": {
+        "problem": {"const": NAME}, "description": {"type": "string"},
+        "defaults": {"type": "object", "additionalProperties": False,
+                     "properties": {k: v for k, v in INSTANCE_PROPERTIES.items() if k != "name"}},
+        "instance": {"type": "array", "minItems": 1,
+                     "items": {"type": "object", "additionalProperties": False, "required": ["name"],
+                               "properties": INSTANCE_PROPERTIES}},
+    },
+}
+
+
+def _axis_values(spec, source, where) -> np.ndarray:
+    start, stop, count = spec
+    if count != int(count) or count < 2:
+        raise InputError(f"{source}: {key_path(where)}: expected [start, stop, count] with a whole count >= 2")
+    if not start < stop:
+        raise InputError(f"{source}: {key_path(where)}: expected start < stop, got [{start}, {stop}] (reversed range)")
+    return np.linspace(start, stop, int(count))
+
+
+def expand(doc: dict, source: str) -> list[Instance]:
+    defaults = doc.get("defaults", {})
+    out = []
+    for index, raw in enumerate(doc["instance"]):
+        where = ["instance", index]
+        inst = {**defaults, **raw}
+        for key in ("grid", "tolerances"):
+            if key not in inst:
+                raise InputError(f"{source}: {key_path(where + [key])}: required key is missing")
+        for table in ("grid", "closed_form_grid"):
+            if table in inst:
+                for axis in ("x", "y"):
+                    _axis_values(inst[table][axis], source, where + [table, axis])
+        low, high = inst.get("family_gamma_range", [0.01, 8.0])
+        if not low < high:
+            raise InputError(f"{source}: {key_path(where + ['family_gamma_range'])}: expected low < high, got [{low}, {high}] (reversed range)")
+        out.append(Instance(NAME, raw["name"], {
+            "grid": inst["grid"], "closed_form_grid": inst.get("closed_form_grid", inst["grid"]),
+            "family_diagonal": inst.get("family_diagonal", [3.0, 1.0]),
+            "family_gamma_range": [float(low), float(high)],
+            "tolerances": inst["tolerances"], "description": inst.get("description", ""),
+        }, source))
+    return out
+
+
+def formulations(instance: Instance) -> list[str]:
+    return ["lp"]
+
+
+def formulation_kind(formulation: str) -> str:
+    return "lp-batch"
+
+
+def formulation_key(instance: Instance, formulation: str) -> str:
+    return f"{NAME}:{instance.source}:{instance.name}"
+
+
+def objective_sense(instance: Instance) -> str:
+    return "max"
+
+
+def grid(spec: dict) -> tuple[np.ndarray, np.ndarray]:
+    xs = np.linspace(*spec["x"][:2], int(spec["x"][2]))
+    ys = np.linspace(*spec["y"][:2], int(spec["y"][2]))
+    return np.meshgrid(xs, ys)
+
+
+def _outer_terms(t_x: float, t_y: float) -> np.ndarray:
+    """A_j(d) = sum_k d_k J_k J_k^T (J_k the k-th column of J): the three (3, 3) terms."""
+    J = model.planar_wrist_jacobian(t_x, t_y)
+    return np.einsum("ik,jk->kij", J, J)
+
+
+def point_lp(t_x: float, t_y: float) -> dict:
+    """The LP of the module docstring at one point; variables (d_1..3, s_12, s_13, s_23, t)."""
+    outer = _outer_terms(t_x, t_y)
+    rows, rhs = [], []
+    for i in range(3):
+        row = np.zeros(7)
+        row[:3] = -outer[:, i, i]
+        for p, pair in enumerate(PAIRS):
+            if i in pair:
+                row[3 + p] = 1.0
+        row[6] = 1.0
+        rows.append(row)
+        rhs.append(0.0)
+    for p, (a, b) in enumerate(PAIRS):
+        for sign in (1.0, -1.0):
+            row = np.zeros(7)
+            row[:3] = sign * outer[:, a, b]
+            row[3 + p] = -1.0
+            rows.append(row)
+            rhs.append(0.0)
+    for k in range(3):
+        row = np.zeros(7)
+        row[k], row[6] = -1.0, 1.0
+        rows.append(row)
+        rhs.append(0.0)
+    c = np.zeros(7)
+    c[6] = -1.0
+    return {"c": c, "A_ub": np.array(rows), "b_ub": np.array(rhs),
+            "A_eq": np.array([[1.0, 1.0, 1.0, 0, 0, 0, 0]]), "b_eq": np.array([1.0]),
+            "bounds": [(0.0, None)] * 6 + [(-1.0, 1.0)]}
+
+
+def build(instance: Instance, formulation: str) -> LPBatch:
+    X, Y = grid(instance.data["grid"])
+    return LPBatch(key=formulation_key(instance, formulation),
+                   problems=[point_lp(x, y) for x, y in zip(X.ravel(), Y.ravel())])
+
+
+def data(instance: Instance, formulation: str) -> None:
+    return None
+
+
+def family_region(t_x: np.ndarray, t_y: np.ndarray, diagonal=(3.0, 1.0), gamma_range=(0.01, 8.0)) -> np.ndarray:
+    """Closed form: where A_j of diag(a, b, gamma) is dominant for every gamma in the range.
+
+    A_j = a M_x + b M_y + gamma M_theta (eqs. 21-23); each row's dominance margin is concave
+    in gamma (a linear term minus absolute values of linear terms), so it is >= 0 on the
+    whole range exactly when it is >= 0 at both ends."""
+    Mx, My, Mt = model.planar_family_matrices(t_x, t_y)
+    ok = np.ones(np.shape(t_x), dtype=bool)
+    for gamma in gamma_range:
+        A = diagonal[0] * Mx + diagonal[1] * My + gamma * Mt
+        margins = 2.0 * np.diagonal(A, axis1=-2, axis2=-1) - np.abs(A).sum(axis=-1)
+        ok &= np.all(margins >= -1e-12, axis=-1)
+    return ok
+
+
+def band_coordinates(t_x: np.ndarray, t_y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """(s_side, s_middle, width): s_side is the signed distance from the left cylinder's axis
+    across to the right one's (the two are parallel; the right axis is at ``width``),
+    s_middle the coordinate across the middle cylinder's axis."""
+    (p1, l1), (p2, l2), (p3, _) = model.planar_cylinder_axes()
+    n1 = np.array([l1[1], -l1[0]])
+    n2 = np.array([l2[1], -l2[0]])
+    width = float(n1 @ (p3 - p1))
+    s_side = (t_x - p1[0]) * n1[0] + (t_y - p1[1]) * n1[1]
+    s_middle = (t_x - p2[0]) * n2[0] + (t_y - p2[1]) * n2[1]
+    return s_side, s_middle, width
+
+
+def compare_with_paper(X: np.ndarray, Y: np.ndarray, region: np.ndarray) -> dict:
+    """How the region compares with Fig. 10's parallelogram (module docstring)."""
+    s_side, s_middle, width = band_coordinates(X, Y)
+    step = max(np.diff(X[0]).max(), np.diff(Y[:, 0]).max())
+    if not region.any():
+        return {"region_between_side_axes": math.nan, "parallelogram_mismatch": math.nan,
+                "middle_line_low": math.nan, "middle_line_high": math.nan, "side_axes_width": width}
+    inside_band = (s_side >= -step) & (s_side <= width + step)
+    low, high = float(s_middle[region].min()), float(s_middle[region].max())
+    parallelogram = (s_side >= 0) & (s_side <= width) & (s_middle >= low) & (s_middle <= high)
+    return {
+        "region_between_side_axes": float(inside_band[region].mean()),
+        "side_axes_touched": float(min(s_side[region].min() - 0.0, width - s_side[region].max())),
+        "parallelogram_mismatch": float(np.sum(region != parallelogram) / max(1, np.sum(parallelogram))),
+        "middle_line_low": low,
+        "middle_line_high": high,
+        "side_axes_width": width,
+    }
+
+
+def motion(instance: Instance, formulation: str, x: np.ndarray) -> None:
+    return None
+
+
+def score_motion(instance: Instance, formulation: str, x: np.ndarray, trajectory) -> dict:
+    return {}
+
+
+def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
+    d = instance.data
+    X, Y = grid(d["grid"])
+    answers = np.asarray(x, dtype=float).reshape(-1, 7)
+    tol = d["tolerances"]["lp"]
+    violations = []
+    for (tx, ty), v in zip(zip(X.ravel(), Y.ravel()), answers):
+        diag, t = v[:3], v[6]
+        if not np.all(np.isfinite(v)):
+            violations.append(math.inf)
+            continue
+        A_j = model.inverse_accommodation(np.diag(diag), model.planar_wrist_jacobian(tx, ty))
+        violations.append(max(0.0, t - float(np.min(model.dominance_margins(A_j))), t - float(diag.min()),
+                              abs(diag.sum() - 1.0), float(-diag.min())))
+    t_values = answers[:, 6].reshape(X.shape)
+    region = t_values > REGION_T
+    family = family_region(X, Y, d["family_diagonal"], d["family_gamma_range"])
+    CX, CY = grid(d["closed_form_grid"])
+    family_fine = family_region(CX, CY, d["family_diagonal"], d["family_gamma_range"])
+    cell = float(np.diff(X[0]).mean() * np.diff(Y[:, 0]).mean())
+    metrics = {
+        "grid_points": int(region.size),
+        "region_points": int(region.sum()),
+        "region_area": float(region.sum() * cell),
+        "family_region_points": int(family.sum()),
+        "family_outside_lp_region": int(np.sum(family & ~region)),
+        "family_lp_mismatch": int(np.sum(family != region)),
+        "family_fine_region_fraction": float(family_fine.mean()),
+        "lp_violation": float(max(violations)),
+        **compare_with_paper(X, Y, region),
+    }
+    metrics.update({f"family_{k}": v for k, v in compare_with_paper(CX, CY, family_fine).items()})
+    return Verification(
+        verified=bool(max(violations) <= tol), objective=metrics["region_area"],
+        primal_residual=float(max(violations)), metrics=metrics,
+        artifacts={"x": X, "y": Y, "t": t_values, "family": family, "cx": CX, "cy": CY, "family_fine": family_fine},
+    )

@@ -1,0 +1,228 @@
+"""QP backends for kind ``qp`` (and ``least-squares``).
+
+- ``qpsolvers-<name>``: every solver qpsolvers knows, through ``qpsolvers.solve_problem``;
+  available when qpsolvers lists it as installed.
+- ``osqp``: OSQP through its own API (setup once, solve many), its own timer.
+- ``casadi-qpoases``, ``casadi-qrqp``: CasADi ``conic`` plugins.
+- ``scipy-lsq``: scipy's bounded least squares (``lsq_linear``) on the least-squares form,
+  the reference.
+
+Settings: ``default`` leaves each solver at its own defaults; ``high_accuracy`` tightens
+its tolerances (the one place they are mapped: ``HIGH_ACCURACY``).
+"""
+
+from __future__ import annotations
+
+
+import numpy as np
+
+from solvers.base import Backend, SolveResult
+
+QPSOLVERS = ("clarabel", "cvxopt", "daqp", "ecos", "highs", "osqp", "piqp", "proxqp", "qpalm",
+             "quadprog", "scs")
+HIGH_ACCURACY = {
+    "clarabel": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
+    "cvxopt": {"abstol": 1e-10, "reltol": 1e-10, "feastol": 1e-10},
+    "daqp": {"primal_tol": 1e-10, "dual_tol": 1e-10},
+    "ecos": {"abstol": 1e-10, "reltol": 1e-10, "feastol": 1e-10},
+    "highs": {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10},
+    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True, "max_iter": 100000},
+    "piqp": {"eps_abs": 1e-10, "eps_rel": 1e-10},
+    "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
+    "qpalm": {"eps_abs": 1e-10, "eps_rel": 1e-10},
+    "quadprog": {},
+    "scs": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 100000},
+    "osqp-api": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True, "max_iter": 100000},
+    "casadi-qpoases": {},
+    "casadi-qrqp": {"constr_viol_tol": 1e-12, "dual_inf_tol": 1e-12},
+}
+
+
+def _finite_or_none(v):
+    return None if v is None or not np.any(np.isfinite(v)) else np.where(np.isfinite(v), v, np.inf)
+
+
+class QpsolversSolver:
+    def __init__(self, solver: str, qp, settings: str):
+        import qpsolvers
+
+        self.solver = solver
+        self.options = HIGH_ACCURACY[solver] if settings == "high_accuracy" else {}
+        self.problem = qpsolvers.Problem(qp.P, qp.q, qp.G, qp.h, qp.A, qp.b,
+                                         _finite_or_none(qp.lb), _finite_or_none(qp.ub))
+
+    def solve(self, data) -> SolveResult:
+        import qpsolvers
+
+        solution = qpsolvers.solve_problem(self.problem, solver=self.solver, **self.options)
+        found = bool(solution.found) and solution.x is not None
+        return SolveResult(x=np.asarray(solution.x, dtype=float) if solution.x is not None else None,
+                           status="optimal" if found else "error",
+                           backend_status="found" if found else "not found")
+
+
+class QpsolversBackend(Backend):
+    kinds = ("qp",)
+    packages = ("qpsolvers",)
+
+    def __init__(self, solver: str):
+        self.solver = solver
+        self.name = f"qpsolvers-{solver}"
+
+    def available(self) -> bool:
+        if not super().available():
+            return False
+        import qpsolvers
+
+        return self.solver in qpsolvers.available_solvers
+
+    def build(self, formulation, settings: str) -> QpsolversSolver:
+        return QpsolversSolver(self.solver, formulation, settings)
+
+
+class OsqpSolver:
+    STATUS = {"solved": "optimal", "solved inaccurate": "feasible", "maximum iterations reached": "max_iter",
+              "primal infeasible": "infeasible", "dual infeasible": "infeasible",
+              "run time limit reached": "timeout"}
+
+    def __init__(self, qp, settings: str):
+        import osqp
+        import scipy.sparse as sp
+
+        n = len(qp.q)
+        rows, lower, upper = [], [], []
+        if qp.lb is not None or qp.ub is not None:
+            rows.append(sp.identity(n, format="csc"))
+            lower.append(qp.lb if qp.lb is not None else np.full(n, -np.inf))
+            upper.append(qp.ub if qp.ub is not None else np.full(n, np.inf))
+        if qp.G is not None:
+            rows.append(sp.csc_matrix(qp.G))
+            lower.append(np.full(len(qp.h), -np.inf))
+            upper.append(qp.h)
+        if qp.A is not None:
+            rows.append(sp.csc_matrix(qp.A))
+            lower.append(qp.b)
+            upper.append(qp.b)
+        self.model = osqp.OSQP()
+        options = {"verbose": False, **(HIGH_ACCURACY["osqp-api"] if settings == "high_accuracy" else {})}
+        self.model.setup(P=sp.triu(sp.csc_matrix(qp.P), format="csc"), q=qp.q, A=sp.vstack(rows, format="csc"),
+                         l=np.concatenate(lower), u=np.concatenate(upper), **options)
+
+    def solve(self, data) -> SolveResult:
+        result = self.model.solve()
+        info = result.info
+        status = str(info.status)
+        return SolveResult(x=np.asarray(result.x, dtype=float) if result.x is not None else None,
+                           status=self.STATUS.get(status, "error"), backend_status=status,
+                           iterations=int(info.iter), backend_time_s=float(info.run_time))
+
+
+class OsqpBackend(Backend):
+    name, kinds, packages = "osqp", ("qp",), ("osqp", "scipy")
+
+    def build(self, formulation, settings: str) -> OsqpSolver:
+        return OsqpSolver(formulation, settings)
+
+
+class CasadiConicSolver:
+    def __init__(self, plugin: str, qp, settings: str):
+        import casadi as ca
+
+        n = len(qp.q)
+        A = np.vstack([m for m in (qp.G, qp.A) if m is not None]) if (qp.G is not None or qp.A is not None) else np.zeros((0, n))
+        self.lba = np.concatenate([np.full(len(qp.h), -np.inf) if qp.G is not None else [], qp.b if qp.A is not None else []])
+        self.uba = np.concatenate([qp.h if qp.G is not None else [], qp.b if qp.A is not None else []])
+        options = {"qpoases": {"printLevel": "none"}, "qrqp": {"print_iter": False, "print_header": False, "print_info": False}}[plugin]
+        options = {**options, "error_on_fail": False, **(HIGH_ACCURACY[f"casadi-{plugin}"] if settings == "high_accuracy" else {})}
+        self.solver = ca.conic("ocsuite_qp", plugin, {"h": ca.DM(qp.P).sparsity(), "a": ca.DM(A).sparsity()}, options)
+        self.qp, self.A = qp, A
+
+    def solve(self, data) -> SolveResult:
+        qp = self.qp
+        n = len(qp.q)
+        sol = self.solver(h=qp.P, g=qp.q, a=self.A, lba=self.lba, uba=self.uba,
+                          lbx=qp.lb if qp.lb is not None else -np.inf * np.ones(n),
+                          ubx=qp.ub if qp.ub is not None else np.inf * np.ones(n))
+        stats = self.solver.stats()
+        ok = bool(stats.get("success"))
+        return SolveResult(x=np.asarray(sol["x"], dtype=float).reshape(-1), status="optimal" if ok else "error",
+                           backend_status=str(stats.get("return_status", "")),
+                           iterations=stats.get("iter_count"), backend_time_s=stats.get("t_wall_total"))
+
+
+class CasadiConicBackend(Backend):
+    kinds, packages = ("qp",), ("casadi",)
+
+    def __init__(self, plugin: str):
+        self.plugin = plugin
+        self.name = f"casadi-{plugin}"
+
+    def available(self) -> bool:
+        if not super().available():
+            return False
+        import casadi as ca
+
+        return bool(ca.has_conic(self.plugin))
+
+    def build(self, formulation, settings: str) -> CasadiConicSolver:
+        return CasadiConicSolver(self.plugin, formulation, settings)
+
+
+class LsqSolver:
+    STATUS = {1: "optimal", 2: "optimal", 3: "optimal", 0: "max_iter", -1: "error"}
+
+    def __init__(self, qp, settings: str):
+        if qp.least_squares is None:
+            raise ValueError("scipy-lsq needs the least-squares form of the QP")
+        self.M, self.y = qp.least_squares
+        n = self.M.shape[1]
+        self.bounds = (qp.lb if qp.lb is not None else -np.inf * np.ones(n),
+                       qp.ub if qp.ub is not None else np.inf * np.ones(n))
+        self.tol = 1e-14 if settings == "high_accuracy" else 1e-10
+
+    def solve(self, data) -> SolveResult:
+        from scipy.optimize import lsq_linear
+
+        result = lsq_linear(self.M, self.y, bounds=self.bounds, method="bvls", tol=self.tol)
+        return SolveResult(x=np.asarray(result.x, dtype=float), status=self.STATUS.get(int(result.status), "error"),
+                           backend_status=f"{result.status}: {result.message}", iterations=int(result.nit))
+
+
+class LsqBackend(Backend):
+    name, kinds, packages = "scipy-lsq", ("least-squares",), ("scipy",)
+
+    def build(self, formulation, settings: str) -> LsqSolver:
+        return LsqSolver(formulation, settings)
+
+
+class HighsLPSolver:
+    """Every LP of a batch with scipy's HiGHS (``linprog(method="highs")``)."""
+
+    def __init__(self, batch, settings: str):
+        self.batch = batch
+        self.options = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10} if settings == "high_accuracy" else {}
+
+    def solve(self, data) -> SolveResult:
+        from scipy.optimize import linprog
+
+        xs, statuses = [], []
+        for lp in self.batch.problems:
+            result = linprog(method="highs", options=self.options, **lp)
+            statuses.append(int(result.status))
+            xs.append(result.x if result.x is not None else np.full(len(lp["c"]), np.nan))
+        failed = sum(s != 0 for s in statuses)
+        status = "optimal" if not failed else ("infeasible" if all(s == 2 for s in statuses if s) else "error")
+        return SolveResult(x=np.concatenate(xs), status=status,
+                           backend_status=f"{len(statuses) - failed}/{len(statuses)} LPs solved",
+                           iterations=None)
+
+
+class HighsLPBackend(Backend):
+    name, kinds, packages = "scipy-highs", ("lp-batch",), ("scipy",)
+
+    def build(self, formulation, settings: str) -> HighsLPSolver:
+        return HighsLPSolver(formulation, settings)
+
+
+BACKENDS = ([QpsolversBackend(s) for s in QPSOLVERS]
+            + [OsqpBackend(), CasadiConicBackend("qpoases"), CasadiConicBackend("qrqp"), LsqBackend(), HighsLPBackend()])
