@@ -86,7 +86,41 @@ def slider_planning_table(frame: pd.DataFrame) -> str:
     return _table(header, rows)
 
 
-PROBLEM_TABLES = {"slider_planning": ("Paths", slider_planning_table)}
+def region_table(frame: pd.DataFrame) -> str:
+    """Fig. 10: what the paper says of the region against what the suite finds."""
+    rows = []
+    for _, r in frame[frame.verified].sort_values(["instance", "backend"]).iterrows():
+        rows.append([r.instance, r.backend,
+                     "inside the band between the left and right cylinder axes",
+                     f"{100 * r.metric_region_between_side_axes:.1f}% of region points inside the band (width {r.metric_side_axes_width:.4f})"])
+        rows.append([r.instance, r.backend,
+                     "a parallelogram: the two axes and two lines parallel to the middle cylinder",
+                     f"mismatch with that parallelogram {100 * r.metric_parallelogram_mismatch:.1f}% of its points; "
+                     f"middle-parallel lines at {r.metric_middle_line_low:.4f} and {r.metric_middle_line_high:.4f} from the middle axis"])
+        rows.append([r.instance, r.backend,
+                     "eq. 19 (beta diag(3, 1, gamma), 0 <= gamma <= 8) covers the region",
+                     f"closed form for every gamma in (0, 8]: {int(r.metric_family_lp_mismatch)} grid points differ from the LP region; "
+                     f"at gamma = 0 exactly every point qualifies (diag(3, 1, 0) is singular)"])
+    return _table(["instance", "backend", "paper (Section 4.2)", "suite"], rows)
+
+
+def cone_table(frame: pd.DataFrame) -> str:
+    """Section 2.4: the dominant fraction of the PSD cross-section, exact and sampled."""
+    from problems.accommodation import dominant_fraction_exact, dominant_fraction_sample
+
+    rows = []
+    for n in range(2, 7):
+        tilt = 0.0 if n <= 4 else 5.0
+        estimate, low, high = dominant_fraction_sample(n, 400_000, seed=n, tilt=tilt)
+        exact = dominant_fraction_exact(n)
+        rows.append([str(n), f"{exact:.6g}", f"{estimate:.6g}", f"[{low:.6g}, {high:.6g}]",
+                     "yes" if low <= exact <= high else "no", "uniform" if not tilt else f"det^{tilt:g} importance"])
+    return _table(["n", "exact 1/Gamma_n((n+1)/2)", "sampled", "95% interval", "exact inside", "sampler"], rows)
+
+
+PROBLEM_TABLES = {"slider_planning": ("Paths", slider_planning_table),
+                  "accommodation_region": ("Paper and suite", region_table),
+                  "inverse_accommodation": ("Cones (Section 2.4; n = 2 is 2/pi)", cone_table)}
 
 
 def render(frame: pd.DataFrame, info: dict, figures: dict | None = None) -> str:

@@ -1,11 +1,13 @@
 """Motion smoothers: they turn a problem's motion into a sampled trajectory.
 
 ``none`` leaves the answer unsmoothed (no trajectory; the problem scores the waypoints).
-``ruckig`` (community package) computes time-optimal jerk-limited state-to-state motions:
+``ruckig`` (community package) computes jerk-limited state-to-state motions: time-optimal
 rest to rest for a ``point-to-point`` motion; for a ``path`` one segment per waypoint,
 each ending at the waypoint with the path's velocity there (a central difference under
 the time law, clipped to the velocity limit) and zero acceleration, so the chained
-segments stay jerk-limited. Ruckig's intermediate-waypoint feature calls a cloud service
+segments stay jerk-limited, and lasting at least the time law's interval (Ruckig's
+minimum duration): the motion keeps to the time law wherever the limits allow and falls
+behind where they do not. Ruckig's intermediate-waypoint feature calls a cloud service
 and is never used. ``toppra`` retimes the geometric path (a cubic spline through the
 waypoints, parametrised by chord length s in [0, 1]) time-optimally under the velocity
 and acceleration limits on a grid of five points per waypoint; the path itself is kept,
@@ -43,7 +45,7 @@ class NoSmoother(Smoother):
         return None
 
 
-def _ruckig_segment(state, target, target_velocity, motion):
+def _ruckig_segment(state, target, target_velocity, motion, minimum_duration=None):
     from ruckig import InputParameter, Result, Ruckig, Trajectory
 
     dofs = len(target)
@@ -54,6 +56,8 @@ def _ruckig_segment(state, target, target_velocity, motion):
     inp.max_velocity = list(motion.max_velocity)
     inp.max_acceleration = list(motion.max_acceleration)
     inp.max_jerk = list(motion.max_jerk)
+    if minimum_duration is not None:
+        inp.minimum_duration = float(minimum_duration)
     trajectory = Trajectory(dofs)
     result = Ruckig(dofs).calculate(inp, trajectory)
     if result not in (Result.Working, Result.Finished):
@@ -100,8 +104,8 @@ class RuckigSmoother(Smoother):
         velocity = np.clip(velocity, -motion.max_velocity, motion.max_velocity)
         state = (waypoints[0], rest, rest)
         segments = []
-        for target, target_velocity in zip(waypoints[1:], velocity[1:]):
-            segment = _ruckig_segment(state, target, target_velocity, motion)
+        for target, target_velocity, interval in zip(waypoints[1:], velocity[1:], np.diff(times)):
+            segment = _ruckig_segment(state, target, target_velocity, motion, minimum_duration=interval)
             segments.append(segment)
             state = (target, target_velocity, rest)
         return _sample_chain(segments, motion.sample_rate_hz)
