@@ -118,7 +118,36 @@ def cone_table(frame: pd.DataFrame) -> str:
     return _table(["n", "exact 1/Gamma_n((n+1)/2)", "sampled", "95% interval", "exact inside", "sampler"], rows)
 
 
-PROBLEM_TABLES = {"slider_planning": ("Paths", slider_planning_table),
+def impulse_table(frame: pd.DataFrame) -> str:
+    """Per controller: the single instances, and the Monte-Carlo draws aggregated
+    (success = final error within the dead zone; error quantiles)."""
+    rows = []
+    single = frame[~frame["instance"].str.contains("/draw=")]
+    for (instance, backend, smoother), g in single.groupby(["instance", "backend", "smoother"], sort=True):
+        r = g.iloc[0]
+        rows.append([instance, backend, smoother, f"{r.metric_final_error:.3g}", f"{r.metric_tail_error:.3g}",
+                     f"{r.metric_limit_cycle_pp:.3g}", f"{r.metric_d1:.3g}", _fmt(float(r.metric_settle_time_s)),
+                     str(int(r.metric_pulses)), str(int(r.metric_reactivations)),
+                     _fmt(float(r.get("metric_improvement_vs_pid_impulse", math.nan))),
+                     _fmt(float(r.metric_overshoot_pct))])
+    parts = [_table(["instance", "controller", "smoother", "final |e|", "tail |e|", "limit cycle p-p", "d1",
+                     "settle (s)", "pulses", "re-activations", "x better than pid-impulse", "overshoot (%)"], rows)]
+    draws = frame[frame["instance"].str.contains("/draw=")].copy()
+    if len(draws):
+        draws["family"] = draws["instance"].str.split("/").str[0]
+        mc = []
+        for (family, backend), g in draws.groupby(["family", "backend"], sort=True):
+            e = g["metric_final_error"]
+            mc.append([family, backend, str(len(g)), f"{100 * g['metric_in_dead_zone'].mean():.1f}%",
+                       f"{e.quantile(0.5):.3g}", f"{e.quantile(0.9):.3g}", f"{e.max():.3g}",
+                       f"{g['metric_tail_error'].median():.3g}"])
+        parts += ["", _table(["Monte Carlo", "controller", "draws", "final error in dead zone", "median |e|",
+                              "90% |e|", "max |e|", "median tail |e|"], mc)]
+    return "\n".join(parts)
+
+
+PROBLEM_TABLES = {"impulse_scheduling": ("Controllers", impulse_table),
+                  "slider_planning": ("Paths", slider_planning_table),
                   "accommodation_region": ("Paper and suite", region_table),
                   "inverse_accommodation": ("Cones (Section 2.4; n = 2 is 2/pi)", cone_table)}
 

@@ -85,7 +85,18 @@ def _run(case: dict, cache: Cache, row: dict) -> None:
     formulation_name = case["formulation"]
 
     form_key = problem.formulation_key(instance, formulation_name)
+    shapes_reference = getattr(problem, "SMOOTHS", "answer") == "reference"
     data = problem.data(instance, formulation_name)
+    if shapes_reference and smoother.name != "none":
+        # the smoother shapes the reference the controller follows, before the loop runs
+        reference_motion = problem.reference_motion(instance)
+        if reference_motion is None:
+            row.update(status="skipped", message="smoother: this instance has no reference to shape")
+            return
+        t = time.perf_counter()
+        reference = smoother.smooth(reference_motion)
+        row["smooth_time_s"] = time.perf_counter() - t
+        data = problem.data(instance, formulation_name, reference)
     solver_key = (form_key, case["backend"], case["settings"])
     solver = cache.solvers.get(solver_key)
     if solver is None:
@@ -108,7 +119,8 @@ def _run(case: dict, cache: Cache, row: dict) -> None:
         row["message"] = row["message"] or "backend returned no finite solution"
         return
 
-    check = problem.verify(instance, formulation_name, result.x)
+    check = (problem.verify(instance, formulation_name, result.x, data) if shapes_reference
+             else problem.verify(instance, formulation_name, result.x))
     row.update(verified=check.verified, objective=check.objective,
                primal_residual=check.primal_residual)
     row.update({f"metric_{k}": v for k, v in check.metrics.items()})
@@ -116,7 +128,7 @@ def _run(case: dict, cache: Cache, row: dict) -> None:
     if artifacts:
         row[ARTIFACTS_KEY] = artifacts  # completed in place by the smoother below
 
-    if smoother.name != "none":
+    if smoother.name != "none" and not shapes_reference:
         motion = problem.motion(instance, formulation_name, result.x)
         if motion is None:
             row["message"] = "smoother: this instance has no motion to smooth"

@@ -20,6 +20,7 @@ PROBLEMS = {
     "slider_planning": "problems.slider_planning",
     "inverse_accommodation": "problems.inverse_accommodation",
     "accommodation_region": "problems.accommodation_region",
+    "impulse_scheduling": "problems.impulse_scheduling",
 }
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib
 import os
 
-from solvers import casadi_nlp, qp, scipy_nlp, smoothers
+from solvers import casadi_nlp, controllers, qp, scipy_nlp, smoothers
 from solvers.base import Backend
 
 PLUGIN_ENV = "OCSUITE_PLUGINS"
@@ -61,7 +61,7 @@ def get_smoother(name: str) -> smoothers.Smoother:
     return _SMOOTHERS[name]
 
 
-for _module in (casadi_nlp, scipy_nlp, qp):
+for _module in (casadi_nlp, scipy_nlp, qp, controllers):
     for _backend in _module.BACKENDS:
         register_backend(_backend)
 for _smoother in smoothers.SMOOTHERS:

@@ -1,0 +1,210 @@
+"""A unit mass with LuGre friction (seed 002, eqs. 1-4) and the PID + impulse hybrid stage.
+
+    dz/dt = v - |v| z / g(v)                                   (eq. 1)
+    g(v) = (F_C + (F_s - F_C) exp(-(v / v_s)^2)) / sigma_0      (eq. 2)
+    F = sigma_0 z + sigma_1(v) dz/dt + F_v v                    (eq. 3)
+    sigma_1(v) = sigma_1 exp(-(v / v_d)^2)                      (eq. 4)
+    m dv/dt = u - F,  dx/dt = v
+
+The model is stiff (sigma_0 = 4.5e5, sigma_1 = 12000: a pole near -12000 1/s). It is
+integrated with classical RK4 at a fixed substep (20 us by default, 25 substeps per
+0.5 ms control sample), compiled with numba: the input is piecewise constant on the
+control samples, so a fixed step that divides the sample never straddles a pulse edge,
+and the tests show the pulse displacements within 1e-5 relative of scipy's Radau at tight
+tolerance. numba is chosen because the whole inner loop (plant substeps and the 2 kHz
+PID) runs compiled while the impulse-level decisions, which solvers make at 100 Hz, stay
+in Python; a compiled CasADi function would need a C compiler at run time for the same
+speed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numba
+import numpy as np
+
+SAMPLE_PERIOD_S = 0.0005
+SUBSTEPS = 25
+
+
+@dataclass(frozen=True)
+class LuGreParams:
+    """LuGre parameters (the Fig. 7 table) and the mass."""
+
+    F_s: float = 2.0
+    F_C: float = 1.0
+    sigma_0: float = 4.5e5
+    sigma_1: float = 12000.0
+    F_v: float = 0.4
+    v_s: float = 0.001
+    v_d: float = 0.0004
+    mass: float = 1.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ValueError(f"{f.name}: expected a finite number, got {value!r}")
+            if f.name in ("F_v",):
+                if value < 0:
+                    raise ValueError(f"{f.name}: expected a non-negative value, got {value}")
+            elif value <= 0:
+                raise ValueError(f"{f.name}: expected a positive value, got {value}")
+        if self.F_C > self.F_s:
+            raise ValueError(f"F_C: expected Coulomb friction <= static friction F_s = {self.F_s}, got {self.F_C}")
+
+    @classmethod
+    def from_paper(cls) -> "LuGreParams":
+        """F_s = 2, F_C = 1, sigma_0 = 4.5e5, sigma_1 = 12000, F_v = 0.4, v_s = 0.001,
+        v_d = 0.0004 (Fig. 7), unit mass (Section 3.4)."""
+        return cls()
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.F_s, self.F_C, self.sigma_0, self.sigma_1, self.F_v, self.v_s, self.v_d, self.mass])
+
+    @property
+    def elastic_limit(self) -> float:
+        """F_s / sigma_0: the largest bristle deflection friction can hold (pre-sliding)."""
+        return self.F_s / self.sigma_0
+
+
+@numba.njit(cache=True)
+def _derivatives(v, z, u, p):
+    g = (p[1] + (p[0] - p[1]) * math.exp(-(v / p[5]) ** 2)) / p[2]
+    dz = v - abs(v) * z / g
+    force = p[2] * z + p[3] * math.exp(-(v / p[6]) ** 2) * dz + p[4] * v
+    return (u - force) / p[7], dz
+
+
+@numba.njit(cache=True)
+def _advance(x, v, z, u, h, n, p):
+    """n RK4 substeps of length h with a constant input u."""
+    for _ in range(n):
+        a1, z1 = _derivatives(v, z, u, p)
+        v2, q2 = v + 0.5 * h * a1, z + 0.5 * h * z1
+        a2, z2 = _derivatives(v2, q2, u, p)
+        v3, q3 = v + 0.5 * h * a2, z + 0.5 * h * z2
+        a3, z3 = _derivatives(v3, q3, u, p)
+        v4, q4 = v + h * a3, z + h * z3
+        a4, z4 = _derivatives(v4, q4, u, p)
+        x += h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        v += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        z += h / 6.0 * (z1 + 2.0 * z2 + 2.0 * z3 + z4)
+    return x, v, z
+
+
+@numba.njit(cache=True)
+def _simulate(inputs, state, sample_period, substeps, p):
+    out = np.empty((inputs.shape[0] + 1, 3))
+    x, v, z = state[0], state[1], state[2]
+    out[0, 0], out[0, 1], out[0, 2] = x, v, z
+    h = sample_period / substeps
+    for k in range(inputs.shape[0]):
+        x, v, z = _advance(x, v, z, inputs[k], h, substeps, p)
+        out[k + 1, 0], out[k + 1, 1], out[k + 1, 2] = x, v, z
+    return out
+
+
+def _params(params: LuGreParams | None) -> LuGreParams:
+    if params is None:
+        return LuGreParams.from_paper()
+    if not isinstance(params, LuGreParams):
+        raise ValueError("params: expected a LuGreParams")
+    return params
+
+
+def simulate_inputs(inputs, params: LuGreParams | None = None, state=(0.0, 0.0, 0.0),
+                    sample_period: float = SAMPLE_PERIOD_S, substeps: int = SUBSTEPS) -> np.ndarray:
+    """States (x, v, z) at every sample boundary (N + 1, 3) for inputs held per sample."""
+    inputs = np.ascontiguousarray(inputs, dtype=float)
+    if inputs.ndim != 1 or not np.all(np.isfinite(inputs)):
+        raise ValueError("inputs: expected a finite 1-D array of forces")
+    if not sample_period > 0 or int(substeps) < 1:
+        raise ValueError("sample_period: expected > 0 with substeps >= 1")
+    return _simulate(inputs, np.asarray(state, dtype=float), float(sample_period), int(substeps), _params(params).as_array())
+
+
+def simulate_inputs_radau(inputs, params: LuGreParams | None = None, state=(0.0, 0.0, 0.0),
+                          sample_period: float = SAMPLE_PERIOD_S, rtol: float = 1e-10, atol: float = 1e-14) -> np.ndarray:
+    """The same with scipy's implicit Radau at tight tolerance, restarted at every sample
+    (the reference the fast integrator is checked against)."""
+    from scipy.integrate import solve_ivp
+
+    p = _params(params)
+
+    def rhs(t, y, u):
+        a, dz = _derivatives(y[1], y[2], u, p.as_array())
+        return [y[1], a, dz]
+
+    out = [np.asarray(state, dtype=float)]
+    for u in np.asarray(inputs, dtype=float):
+        sol = solve_ivp(rhs, (0.0, sample_period), out[-1], args=(float(u),), method="Radau", rtol=rtol, atol=atol)
+        out.append(sol.y[:, -1])
+    return np.array(out)
+
+
+def pulse_inputs(width_s: float, height: float, settle_s: float = 0.1, sample_period: float = SAMPLE_PERIOD_S) -> np.ndarray:
+    pulse_samples = int(round(width_s / sample_period))
+    total = pulse_samples + int(round(settle_s / sample_period))
+    inputs = np.zeros(total)
+    inputs[:pulse_samples] = height
+    return inputs
+
+
+def pulse_displacement(width_s: float, height: float, params: LuGreParams | None = None,
+                       settle_s: float = 0.1, sample_period: float = SAMPLE_PERIOD_S) -> float:
+    """Net displacement of the mass, from rest, for one rectangular pulse of the given width
+    and height, once it is at rest again (``settle_s`` after the pulse, input zero)."""
+    if not (math.isfinite(width_s) and width_s >= 0):
+        raise ValueError(f"width_s: expected a non-negative pulse width, got {width_s}")
+    if abs(width_s / sample_period - round(width_s / sample_period)) > 1e-9:
+        raise ValueError(f"width_s: expected a multiple of the {sample_period:g} s control sample, got {width_s}")
+    if not math.isfinite(height):
+        raise ValueError("height: expected a finite force")
+    states = simulate_inputs(pulse_inputs(width_s, height, settle_s, sample_period), params, sample_period=sample_period)
+    return float(states[-1, 0])
+
+
+def displacement_table(widths, height: float, params: LuGreParams | None = None) -> np.ndarray:
+    """Net displacement per pulse width (Fig. 6)."""
+    return np.array([pulse_displacement(float(w), height, params) for w in widths])
+
+
+def usable_widths(widths, displacements, params: LuGreParams | None = None) -> np.ndarray:
+    """Indices of the widths whose displacement is plastic: larger than the elastic limit
+    F_s / sigma_0 (below it the motion is pre-sliding and springs back)."""
+    limit = _params(params).elastic_limit
+    return np.flatnonzero(np.asarray(displacements) > limit)
+
+
+@numba.njit(cache=True)
+def hybrid_period(state, pid, reference, pulse_force, pulse_samples, enabled, gains, samples,
+                  sample_period, substeps, p):
+    """One impulse period of the PID + impulse controller (Fig. 3) on the plant.
+
+    ``state`` (x, v, z) and ``pid`` (integral, previous position) are updated in place.
+    ``reference`` holds the set-point per sample of the period. The PID (gains kp, ki, kd,
+    derivative on the measurement) runs every sample; the pulse ``pulse_force`` is added
+    for the first ``pulse_samples`` samples. With ``enabled`` false the output is zero and
+    the integrator holds. Returns (positions at the end of each sample, inputs)."""
+    positions = np.empty(samples)
+    inputs = np.empty(samples)
+    h = sample_period / substeps
+    x, v, z = state[0], state[1], state[2]
+    for k in range(samples):
+        error = reference[k] - x
+        if enabled:
+            pid[0] += error * sample_period
+            u = gains[0] * error + gains[1] * pid[0] - gains[2] * (x - pid[1]) / sample_period
+            if k < pulse_samples:
+                u += pulse_force
+        else:
+            u = 0.0
+        pid[1] = x
+        x, v, z = _advance(x, v, z, u, h, substeps, p)
+        positions[k] = x
+        inputs[k] = u
+    state[0], state[1], state[2] = x, v, z
+    return positions, inputs

@@ -1,0 +1,359 @@
+"""Impulse-width scheduling for a PID + impulse controller under LuGre friction (seed 002).
+
+A unit mass with LuGre friction (eqs. 1-4, :mod:`problems.friction`) must reach a
+position step. The hybrid controller of Fig. 3 runs a PID at 2 kHz and, every impulse
+period tau_s = 10 ms, adds a rectangular pulse of fixed height |f_p| > F_s and a width on
+a grid of increments (a multiple of the 0.5 ms control sample). What a controller
+backend decides, once per impulse period, is the pulse: its width, its sign and whether
+the controller is enabled at all (kind ``control``).
+
+From the displacement table (Fig. 6: the net displacement of one pulse from rest, per
+width) the task derives d1 (the smallest width whose displacement is plastic, i.e.
+exceeds the elastic limit F_s / sigma_0), d2 (the next), the switching bound
+0.95 d1 / 2 (< d1 / 2, eq. 10) and the dead zone (d2 - d1) / 2 (eq. 11). Controllers see
+only the nominal plant (the Fig. 7 table); a Monte-Carlo instance perturbs the plant
+they act on.
+
+Verification re-simulates the returned decisions from rest with the model and scores the
+trace: final |error|, peak-to-peak limit-cycle amplitude over the last third of the
+horizon, time to settle in the dead zone, pulses used, re-activations, control effort;
+with a smoothed reference (``ruckig``: a jerk-limited reference for a larger move,
+against a plain step) also overshoot and settling time.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from problems import friction
+from problems.errors import InputError
+from problems.formulation import PointToPoint, SampledTrajectory, Verification
+from problems.instances import Instance, key_path
+
+NAME = "impulse_scheduling"
+MOTION_KIND = "point-to-point"
+SMOOTHS = "reference"  # the smoother shapes the reference before the loop runs
+
+_positive = {"type": "number", "exclusiveMinimum": 0}
+_number = {"type": "number"}
+PLANT_SCHEMA = {"type": "object", "additionalProperties": False,
+                "properties": {k: _number for k in ("F_s", "F_C", "sigma_0", "sigma_1", "F_v", "v_s", "v_d", "mass")}}
+CONTROLLER_SCHEMA = {
+    "type": "object", "additionalProperties": False,
+    "required": ["sample_rate_hz", "impulse_period_s", "width_increment_s", "pulse_height", "k_pwm", "kp", "ki", "kd"],
+    "properties": {"sample_rate_hz": _positive, "impulse_period_s": _positive, "width_increment_s": _number,
+                   "pulse_height": _number, "k_pwm": _positive, "kp": _number, "ki": _number, "kd": _number,
+                   "planning_periods": {"type": "integer", "minimum": 1, "maximum": 4}},
+}
+INSTANCE_PROPERTIES = {
+    "name": {"type": "string", "minLength": 1},
+    "description": {"type": "string"},
+    "plant": PLANT_SCHEMA,
+    "controller": CONTROLLER_SCHEMA,
+    "step": _number,
+    "horizon_s": _positive,
+    "reference_limits": {"type": "object", "additionalProperties": False,
+                         "required": ["max_velocity", "max_acceleration", "max_jerk"],
+                         "properties": {"max_velocity": _positive, "max_acceleration": _positive, "max_jerk": _positive}},
+    "monte_carlo": {"type": "object", "additionalProperties": False, "required": ["draws", "seed", "friction_spread", "step_range"],
+                    "properties": {"draws": {"type": "integer", "minimum": 1}, "seed": {"type": "integer", "minimum": 0},
+                                   "friction_spread": {"type": "number", "minimum": 0, "exclusiveMaximum": 1},
+                                   "step_range": {"type": "array", "items": _number, "minItems": 2, "maxItems": 2}}},
+}
+SCHEMA = {
+    "type": "object", "additionalProperties": False, "required": ["problem", "instance"],
+    "properties": {
+        "problem": {"const": NAME}, "description": {"type": "string"},
+        "defaults": {"type": "object", "additionalProperties": False,
+                     "properties": {k: v for k, v in INSTANCE_PROPERTIES.items() if k != "name"}},
+        "instance": {"type": "array", "minItems": 1,
+                     "items": {"type": "object", "additionalProperties": False, "required": ["name"],
+                               "properties": INSTANCE_PROPERTIES}},
+    },
+}
+PLANT_KEYS = ("F_s", "F_C", "sigma_0", "sigma_1", "F_v", "v_s", "v_d")
+
+
+# -- instances ---------------------------------------------------------------------------------
+def _fail(source, where, expected) -> InputError:
+    return InputError(f"{source}: {key_path(where)}: {expected}")
+
+
+def _whole_multiple(value: float, unit: float) -> bool:
+    ratio = value / unit
+    return ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) < 1e-6
+
+
+def expand(doc: dict, source: str) -> list[Instance]:
+    defaults = doc.get("defaults", {})
+    out = []
+    for index, raw in enumerate(doc["instance"]):
+        where = ["instance", index]
+        inst = {**defaults, **raw}
+        for key in ("plant", "controller", "horizon_s"):
+            if key not in inst:
+                raise _fail(source, where + [key], "required key is missing (not in the instance nor in [defaults])")
+        try:
+            plant = friction.LuGreParams(**{k: float(v) for k, v in inst["plant"].items()})
+        except ValueError as err:
+            name, message = str(err).split(": ", 1)
+            raise _fail(source, where + ["plant", name], message) from None
+        c = inst["controller"]
+        sample = 1.0 / c["sample_rate_hz"]
+        if not c["width_increment_s"] > 0:
+            raise _fail(source, where + ["controller", "width_increment_s"], f"expected a positive width increment, got {c['width_increment_s']}")
+        if not _whole_multiple(c["width_increment_s"], sample):
+            raise _fail(source, where + ["controller", "width_increment_s"],
+                        f"expected a whole multiple of the {sample:g} s control sample (a finer width grid than the sampling allows), got {c['width_increment_s']}")
+        if not _whole_multiple(c["impulse_period_s"], c["width_increment_s"]):
+            raise _fail(source, where + ["controller", "impulse_period_s"], "expected a whole multiple of width_increment_s")
+        if not c["pulse_height"] > plant.F_s:
+            raise _fail(source, where + ["controller", "pulse_height"], f"expected a pulse height above the static friction F_s = {plant.F_s}, got {c['pulse_height']}")
+        if not _whole_multiple(inst["horizon_s"], c["impulse_period_s"]):
+            raise _fail(source, where + ["horizon_s"], "expected a whole number of impulse periods")
+        base = {"plant": {k: getattr(plant, k) for k in PLANT_KEYS + ("mass",)}, "controller": dict(c),
+                "horizon_s": float(inst["horizon_s"]), "reference_limits": inst.get("reference_limits"),
+                "description": inst.get("description", "")}
+        if "monte_carlo" in inst:
+            mc = inst["monte_carlo"]
+            low, high = mc["step_range"]
+            if not 0 < low <= high:
+                raise _fail(source, where + ["monte_carlo", "step_range"], f"expected 0 < low <= high, got [{low}, {high}]")
+            rng = np.random.default_rng(mc["seed"])
+            for k in range(mc["draws"]):
+                scale = 1.0 + rng.uniform(-mc["friction_spread"], mc["friction_spread"], len(PLANT_KEYS))
+                drawn = {key: getattr(plant, key) * s for key, s in zip(PLANT_KEYS, scale)}
+                if drawn["F_C"] > drawn["F_s"]:
+                    drawn["F_C"] = drawn["F_s"]
+                step = float(rng.uniform(low, high)) * (1 if rng.random() < 0.5 else -1)
+                out.append(Instance(NAME, f"{raw['name']}/draw={k:04d}",
+                                    {**base, "plant": {**base["plant"], **drawn}, "step": step}, source))
+        else:
+            if "step" not in inst or inst["step"] == 0:
+                raise _fail(source, where + ["step"], "expected a non-zero position step")
+            out.append(Instance(NAME, raw["name"], {**base, "step": float(inst["step"])}, source))
+    return out
+
+
+# -- the control task -----------------------------------------------------------------------------
+@functools.lru_cache(maxsize=16)
+def design(controller_items: tuple, nominal: tuple = ()) -> dict:
+    """Displacement table and the derived d1, d2, switching bound and dead zone for the
+    nominal plant (what the controllers know)."""
+    c = dict(controller_items)
+    params = friction.LuGreParams(**dict(nominal)) if nominal else friction.LuGreParams.from_paper()
+    sample = 1.0 / c["sample_rate_hz"]
+    increment = int(round(c["width_increment_s"] / sample))
+    period = int(round(c["impulse_period_s"] / sample))
+    widths = np.arange(increment, period + 1, increment)  # in samples
+    table = np.array([friction.pulse_displacement(w * sample, c["pulse_height"], params, sample_period=sample) for w in widths])
+    usable = friction.usable_widths(widths, table, params)
+    if len(usable) < 2:
+        raise ValueError("controller: fewer than two pulse widths give plastic motion; raise pulse_height or the impulse period")
+    d1, d2 = float(table[usable[0]]), float(table[usable[1]])
+    return {"sample": sample, "increment": increment, "period": period, "widths": widths, "table": table,
+            "usable": usable, "d1": d1, "d2": d2, "min_width": int(widths[usable[0]]),
+            "switching_bound": 0.95 * d1 / 2.0, "dead_zone": (d2 - d1) / 2.0, "elastic_limit": params.elastic_limit}
+
+
+@dataclass
+class ControlTask:
+    """The closed loop a ``control`` backend drives: plant, PID stage, pulse actuator.
+
+    Backends call :meth:`reset`, then per impulse period read :meth:`error` and call
+    :meth:`apply` with (width in samples, sign, enabled)."""
+
+    key: str
+    plant: np.ndarray
+    controller: dict
+    periods: int
+    widths: np.ndarray           # candidate widths (samples), multiples of the increment
+    table: np.ndarray            # displacement per width (Fig. 6), nominal plant
+    usable: np.ndarray           # indices of plastic widths
+    d1: float
+    d2: float
+    min_width: int
+    switching_bound: float
+    dead_zone: float
+    period_samples: int
+    sample_period: float
+    elastic_limit: float
+    kind: str = field(default="control", init=False)
+
+    def reset(self, reference: np.ndarray) -> None:
+        self.reference = np.asarray(reference, dtype=float)
+        self.state = np.zeros(3)
+        self.pid = np.zeros(2)
+        self.k = 0
+
+    def error(self) -> float:
+        return float(self.reference[min(self.k * self.period_samples, len(self.reference) - 1)] - self.state[0])
+
+    def moving(self) -> bool:
+        """Whether the last control sample moved the mass by more than the elastic limit."""
+        return abs(self.state[0] - self.pid[1]) > self.elastic_limit
+
+    def apply(self, width: int, sign: int, enabled: bool) -> None:
+        c = self.controller
+        start = self.k * self.period_samples
+        ref = self.reference[start:start + self.period_samples]
+        friction.hybrid_period(self.state, self.pid, ref, float(sign) * c["pulse_height"], int(width), bool(enabled),
+                               np.array([c["kp"], c["ki"], c["kd"]]), self.period_samples, self.sample_period,
+                               friction.SUBSTEPS, self.plant)
+        self.k += 1
+
+
+@dataclass(frozen=True)
+class ControlData:
+    reference: np.ndarray
+
+
+def formulations(instance: Instance) -> list[str]:
+    return ["closed-loop"]
+
+
+def formulation_kind(formulation: str) -> str:
+    return "control"
+
+
+def formulation_key(instance: Instance, formulation: str) -> str:
+    return f"{NAME}:{instance.source}:{instance.name}"
+
+
+def objective_sense(instance: Instance) -> str:
+    return "min"
+
+
+def _design(instance: Instance) -> dict:
+    return design(tuple(sorted(instance.data["controller"].items())))
+
+
+def _plant(instance: Instance) -> friction.LuGreParams:
+    return friction.LuGreParams(**instance.data["plant"])
+
+
+def build(instance: Instance, formulation: str) -> ControlTask:
+    d = _design(instance)
+    return ControlTask(
+        key=formulation_key(instance, formulation), plant=_plant(instance).as_array(),
+        controller=dict(instance.data["controller"]),
+        periods=int(round(instance.data["horizon_s"] / instance.data["controller"]["impulse_period_s"])),
+        widths=d["widths"], table=d["table"], usable=d["usable"], d1=d["d1"], d2=d["d2"], min_width=d["min_width"],
+        switching_bound=d["switching_bound"], dead_zone=d["dead_zone"], period_samples=d["period"],
+        sample_period=d["sample"], elastic_limit=d["elastic_limit"])
+
+
+def samples(instance: Instance) -> int:
+    return int(round(instance.data["horizon_s"] * instance.data["controller"]["sample_rate_hz"]))
+
+
+def reference_motion(instance: Instance) -> PointToPoint | None:
+    lim = instance.data["reference_limits"]
+    if not lim:
+        return None
+    return PointToPoint(start=np.zeros(1), goal=np.array([instance.data["step"]]),
+                        max_velocity=np.array([lim["max_velocity"]]), max_acceleration=np.array([lim["max_acceleration"]]),
+                        max_jerk=np.array([lim["max_jerk"]]), sample_rate_hz=instance.data["controller"]["sample_rate_hz"])
+
+
+def data(instance: Instance, formulation: str, reference: SampledTrajectory | None = None) -> ControlData:
+    n = samples(instance)
+    if reference is None:
+        return ControlData(np.full(n, instance.data["step"]))
+    values = reference.position[:, 0]
+    out = np.full(n, instance.data["step"])
+    out[:min(n, len(values))] = values[:n]
+    return ControlData(out)
+
+
+# -- verification --------------------------------------------------------------------------------------
+def replay(instance: Instance, decisions: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and inputs per sample, re-simulated from rest from the decisions."""
+    task = build(instance, "closed-loop")
+    task.reset(reference)
+    positions, inputs = [], []
+    c = task.controller
+    for width, sign, enabled in decisions:
+        start = task.k * task.period_samples
+        ref = task.reference[start:start + task.period_samples]
+        pos, u = friction.hybrid_period(task.state, task.pid, ref, float(sign) * c["pulse_height"], int(width),
+                                        bool(enabled), np.array([c["kp"], c["ki"], c["kd"]]), task.period_samples,
+                                        task.sample_period, friction.SUBSTEPS, task.plant)
+        task.k += 1
+        positions.append(pos)
+        inputs.append(u)
+    return np.concatenate(positions), np.concatenate(inputs)
+
+
+def verify(instance: Instance, formulation: str, x: np.ndarray, given: ControlData | None = None) -> Verification:
+    task = build(instance, formulation)
+    reference = (given or data(instance, formulation)).reference
+    increment = int(round(task.controller["width_increment_s"] * task.controller["sample_rate_hz"]))
+    decisions = np.asarray(x, dtype=float).reshape(-1, 3)
+    valid = (len(decisions) == task.periods
+             and np.all(np.isin(decisions[:, 1], (-1, 0, 1))) and np.all(np.isin(decisions[:, 2], (0, 1)))
+             and np.all((decisions[:, 0] >= 0) & (decisions[:, 0] <= task.period_samples))
+             and np.all(decisions[:, 0] % increment == 0))
+    positions, inputs = replay(instance, decisions, reference)
+    t = task.sample_period * np.arange(1, len(positions) + 1)
+    error = reference - positions
+    final = float(abs(error[-1]))
+    tail = positions[int(len(positions) * 2 / 3):]
+    tail_error = float(np.max(np.abs(error[int(len(error) * 2 / 3):])))
+    outside = np.flatnonzero(np.abs(error) >= task.dead_zone)
+    settle = float(t[outside[-1]]) if len(outside) and outside[-1] < len(t) - 1 else (0.0 if not len(outside) else math.nan)
+    enabled = decisions[:, 2] > 0
+    pulses = decisions[:, 0] * (decisions[:, 1] != 0) * enabled
+    step = instance.data["step"]
+    metrics = {
+        "final_error": final,
+        "tail_error": tail_error,
+        "limit_cycle_pp": float(tail.max() - tail.min()),
+        "settle_time_s": settle,
+        "in_dead_zone": bool(final <= task.dead_zone),
+        "pulses": int(np.count_nonzero(pulses)),
+        "reactivations": int(np.count_nonzero(enabled[1:] & ~enabled[:-1])),
+        "control_effort": float(np.sum(np.abs(inputs)) * task.sample_period),
+        "overshoot_pct": float(max(0.0, np.max((positions - step) * np.sign(step))) / abs(step) * 100.0),
+        "d1": task.d1, "d2": task.d2, "dead_zone": task.dead_zone, "switching_bound": task.switching_bound,
+        "final_error_over_d1": final / task.d1,
+        "step": step,
+    }
+    band = 0.02 * abs(step)
+    far = np.flatnonzero(np.abs(error) > band)
+    metrics["settling_2pct_s"] = float(t[far[-1]]) if len(far) and far[-1] < len(t) - 1 else (0.0 if not len(far) else math.nan)
+    artifacts = {} if instance.name.count("/draw=") else {"t": t, "position": positions, "reference": reference, "inputs": inputs}
+    return Verification(verified=bool(valid), objective=final, primal_residual=0.0 if valid else 1.0,
+                        metrics=metrics, artifacts=artifacts)
+
+
+def motion(instance: Instance, formulation: str, x: np.ndarray) -> None:
+    return None
+
+
+def score_motion(instance: Instance, formulation: str, x: np.ndarray, trajectory) -> dict:
+    return {}
+
+
+def derive(frame):
+    """``metric_improvement_vs_pid_impulse``: the tail error (largest |e| over the last third
+    of the horizon: a limit cycle's amplitude, a settled loop's final error) of the
+    ``pid-impulse`` row of the same instance, settings and smoother over this row's."""
+    mine = frame["problem"] == NAME
+    if "metric_tail_error" not in frame or not mine.any():
+        return frame
+    keys = ["instance", "settings", "smoother", "repeat"]
+    base = frame[mine & (frame["backend"] == "pid-impulse")].set_index(keys)["metric_tail_error"]
+    reference = base.reindex(pd_index(frame.loc[mine, keys])).to_numpy()
+    frame.loc[mine, "metric_improvement_vs_pid_impulse"] = reference / frame.loc[mine, "metric_tail_error"].to_numpy()
+    return frame
+
+
+def pd_index(frame):
+    import pandas as pd
+
+    return pd.MultiIndex.from_frame(frame)

@@ -1,0 +1,224 @@
+"""Controller backends for kind ``control``: once per impulse period, the pulse.
+
+A control task (see :class:`problems.impulse_scheduling.ControlTask`) exposes the error,
+the candidate widths with their displacement table, d1, d2, the switching bound and the
+dead zone; a backend calls ``apply(width, sign, enabled)`` per period. The answer is the
+decision sequence, (width in samples, sign, enabled) per period, which the problem
+re-simulates itself.
+
+- ``pid-impulse``: the pulse-width law of eqs. 6-7, width quantised to the grid and never
+  below the smallest plastic width (so the loop limit-cycles about the set-point).
+- ``limit-cycle-offset``: eqs. 9-12: one increment wider when switching bound > |e| >=
+  dead zone, controller off (PID and pulse) inside the dead zone, on again when the error
+  leaves it.
+- ``optimal-schedule-highs`` / ``optimal-schedule-cbc``: every period a small integer
+  program over the next ``planning_periods`` pulses (a width from the table or none,
+  either sign) minimising the predicted |e - sum of displacements| plus a small charge
+  per pulse (larger for later periods, so acting now wins ties), solved with HiGHS
+  (scipy.optimize.milp) or CBC (CasADi conic); the first pulse is applied to the
+  nonlinear plant and the plan is made again (receding horizon). The table holds for a
+  mass at rest, so no pulse is planned while the mass still moves; the controller is off
+  while the best plan is "no pulse".
+- ``optimal-schedule-dp``: the same choice by exhaustive dynamic programming over the
+  quantised displacement sums: the exact reference for the two integer programs.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from solvers.base import Backend, SolveResult
+
+PULSE_CHARGE = 1e-3  # per pulse, as a fraction of d1: breaks ties towards fewer pulses
+
+
+def _quantised_width(task, error: float) -> int:
+    """Eqs. 6-7: Delta = k_pwm |e| tau_s / |f_p| (tau_s when k_pwm |e| > |f_p|), in samples,
+    rounded to the width grid, clipped to [smallest plastic width, tau_s]."""
+    c = task.controller
+    increment = int(round(c["width_increment_s"] * c["sample_rate_hz"]))
+    if c["k_pwm"] * abs(error) > c["pulse_height"]:
+        return task.period_samples
+    width = c["k_pwm"] * abs(error) * task.period_samples / c["pulse_height"]
+    width = int(round(width / increment)) * increment
+    return int(min(max(width, task.min_width), task.period_samples))
+
+
+class _Loop:
+    """Runs a decision rule over every impulse period of a task."""
+
+    def __init__(self, task, rule):
+        self.task, self.rule = task, rule
+
+    def solve(self, data) -> SolveResult:
+        task = self.task
+        task.reset(data.reference)
+        decisions = []
+        state = {"enabled": True}
+        for _ in range(task.periods):
+            width, sign, enabled = self.rule(task, task.error(), state)
+            task.apply(width, sign, enabled)
+            decisions.append((width, sign, int(enabled)))
+        return SolveResult(x=np.asarray(decisions, dtype=float).reshape(-1), status="optimal",
+                           backend_status="horizon completed")
+
+
+def pid_impulse_rule(task, error, state):
+    if error == 0.0:
+        return 0, 0, True
+    return _quantised_width(task, error), int(np.sign(error)), True
+
+
+def limit_cycle_offset_rule(task, error, state):
+    if abs(error) < task.dead_zone:
+        return 0, 0, False  # eq. 11: disabled inside the dead zone
+    width = _quantised_width(task, error)
+    increment = int(round(task.controller["width_increment_s"] * task.controller["sample_rate_hz"]))
+    if task.switching_bound > abs(error) >= task.dead_zone:  # eq. 9
+        width = min(width + increment, task.period_samples)
+    return width, int(np.sign(error)), True
+
+
+class RuleBackend(Backend):
+    kinds = ("control",)
+
+    def __init__(self, name: str, rule):
+        self.name, self.rule = name, rule
+
+    def build(self, formulation, settings: str) -> _Loop:
+        return _Loop(formulation, self.rule)
+
+
+# -- receding-horizon schedules -----------------------------------------------------------------
+def _options(task) -> tuple[np.ndarray, np.ndarray]:
+    """Signed candidate pulses (width in samples, displacement), "no pulse" first."""
+    widths = task.widths[task.usable]
+    table = task.table[task.usable]
+    return (np.concatenate([[0], widths, widths]), np.concatenate([[0.0], table, -table]))
+
+
+def _finish(task, width, displacement, error):
+    if width == 0:
+        return 0, 0, False
+    return int(width), int(np.sign(displacement)), True
+
+
+class DPSchedule:
+    """Exhaustive search over every sequence of ``planning_periods`` signed pulses."""
+
+    def __init__(self, task):
+        self.task = task
+        widths, displacements = _options(task)
+        horizon = int(task.controller.get("planning_periods", 2))
+        combos = np.array(list(itertools.product(range(len(widths)), repeat=horizon)))
+        self.first = widths[combos[:, 0]], displacements[combos[:, 0]]
+        self.sums = displacements[combos].sum(axis=1)
+        # a pulse in period j costs (1 + j) charges: acting now beats the same plan later
+        self.charge = ((widths[combos] > 0) * (1.0 + np.arange(horizon))).sum(axis=1)
+
+    def __call__(self, task, error, state):
+        if task.moving():
+            return 0, 0, True  # the table holds from rest: let the last pulse finish
+        cost = np.abs(error - self.sums) + PULSE_CHARGE * task.d1 * self.charge
+        best = int(np.argmin(cost))
+        return _finish(task, self.first[0][best], self.first[1][best], error)
+
+
+class MILPSchedule:
+    """min |e - sum_j sum_w s d_w y_jw| + charge * pulses, sum_w y_jw <= 1 per period j."""
+
+    def __init__(self, task, solver: str):
+        self.task, self.solver = task, solver
+        widths, displacements = _options(task)
+        # in units of d1: the integer program's gap tolerances are absolute and relative
+        # to O(1) numbers, while the displacements are micro-radians
+        self.widths, self.displacements = widths[1:], displacements[1:] / task.d1
+        self.horizon = int(task.controller.get("planning_periods", 2))
+
+    def _problem(self, error):
+        m, h = len(self.widths), self.horizon
+        n = m * h + 1  # binaries y_jw, then the absolute residual r
+        c = np.concatenate([np.repeat(PULSE_CHARGE * (1.0 + np.arange(h)), m), [1.0]])
+        d = np.tile(self.displacements, h)
+        A = [np.concatenate([d, [1.0]]), np.concatenate([-d, [1.0]])]  # r >= |e - d.y|
+        lb = [error, -error]
+        ub = [np.inf, np.inf]
+        for j in range(h):
+            row = np.zeros(n)
+            row[j * m:(j + 1) * m] = 1.0
+            A.append(row)
+            lb.append(-np.inf)
+            ub.append(1.0)
+        return c, np.array(A), np.array(lb), np.array(ub), n, m
+
+    def __call__(self, task, error, state):
+        if task.moving():
+            return 0, 0, True
+        c, A, lb, ub, n, m = self._problem(error / task.d1)
+        y = self._solve(c, A, lb, ub, n)
+        chosen = np.flatnonzero(y[:m] > 0.5)
+        if not len(chosen):
+            return 0, 0, False
+        return _finish(task, self.widths[chosen[0]], self.displacements[chosen[0]], error)
+
+    def _solve(self, c, A, lb, ub, n):
+        integrality = np.concatenate([np.ones(n - 1), [0]])
+        bounds_lo = np.zeros(n)
+        bounds_hi = np.concatenate([np.ones(n - 1), [np.inf]])
+        if self.solver == "highs":
+            from scipy.optimize import Bounds, LinearConstraint, milp
+
+            result = milp(c, constraints=LinearConstraint(A, lb, ub), integrality=integrality,
+                          bounds=Bounds(bounds_lo, bounds_hi))
+            if result.x is None:
+                raise RuntimeError(f"HiGHS MIP failed: {result.message}")
+            return result.x
+        import casadi as ca
+
+        solver = self._casadi(A.shape, n)
+        sol = solver(g=c, a=A, lba=lb, uba=np.where(np.isinf(ub), 1e20, ub), lbx=bounds_lo,
+                     ubx=np.where(np.isinf(bounds_hi), 1e20, bounds_hi))
+        if not solver.stats().get("success", False):
+            raise RuntimeError(f"CBC failed: {solver.stats().get('return_status')}")
+        return np.asarray(sol["x"], dtype=float).reshape(-1)
+
+    def _casadi(self, shape, n):
+        if not hasattr(self, "_cbc"):
+            import casadi as ca
+
+            self._cbc = ca.conic("schedule", "cbc", {"a": ca.Sparsity.dense(*shape)},
+                                 {"discrete": [True] * (n - 1) + [False], "error_on_fail": False,
+                                  "cbc": {"loglevel": 0}})
+        return self._cbc
+
+
+class ScheduleBackend(Backend):
+    kinds = ("control",)
+
+    def __init__(self, name: str, solver: str, packages: tuple[str, ...]):
+        self.name, self.solver, self.packages = name, solver, packages
+
+    def available(self) -> bool:
+        if not super().available():
+            return False
+        if self.solver == "cbc":
+            import casadi as ca
+
+            return bool(ca.has_conic("cbc"))
+        return True
+
+    def build(self, formulation, settings: str) -> _Loop:
+        rule = DPSchedule(formulation) if self.solver == "dp" else MILPSchedule(formulation, self.solver)
+        return _Loop(formulation, rule)
+
+
+BACKENDS = [
+    RuleBackend("pid-impulse", pid_impulse_rule),
+    RuleBackend("limit-cycle-offset", limit_cycle_offset_rule),
+    ScheduleBackend("optimal-schedule-highs", "highs", ("scipy",)),
+    ScheduleBackend("optimal-schedule-cbc", "cbc", ("casadi",)),
+    ScheduleBackend("optimal-schedule-dp", "dp", ("numpy",)),
+]

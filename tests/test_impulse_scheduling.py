@@ -1,0 +1,136 @@
+"""Seed 002: LuGre friction, the displacement table and the impulse controllers."""
+
+import math
+
+import numpy as np
+import pytest
+
+import solvers
+from benchmarks.cli import main
+from problems import friction
+from problems import impulse_scheduling as im
+from problems.instances import INSTANCE_DIR, load_instance_file
+
+FILE = INSTANCE_DIR / "impulse_scheduling.toml"
+
+
+@pytest.fixture(scope="module")
+def tasks():
+    return {inst.name: inst for inst in load_instance_file(FILE)}
+
+
+def test_paper_parameters():
+    p = friction.LuGreParams.from_paper()
+    assert (p.F_s, p.F_C, p.sigma_0, p.sigma_1, p.F_v, p.v_s, p.v_d, p.mass) == (2, 1, 4.5e5, 12000, 0.4, 0.001, 0.0004, 1)
+
+
+@pytest.mark.parametrize("width", [0.001, 0.0025, 0.006])
+def test_pulse_displacement_matches_radau(width):
+    fast = friction.pulse_displacement(width, 3.0)
+    inputs = friction.pulse_inputs(width, 3.0, settle_s=0.1)
+    reference = friction.simulate_inputs_radau(inputs)[-1, 0]
+    assert fast == pytest.approx(reference, rel=1e-3)
+    assert fast > 0
+
+
+def test_closed_loop_trace_matches_radau(tasks):
+    inst = tasks["paper-step"]
+    built = solvers.get_backend("pid-impulse").build(im.build(inst, "closed-loop"), "default")
+    data = im.data(inst, "closed-loop")
+    decisions = built.solve(data).x.reshape(-1, 3)[:8]  # the first 80 ms: the approach and the first pulses
+    positions, inputs = im.replay(inst, decisions, data.reference)
+    radau = friction.simulate_inputs_radau(inputs)[1:, 0]
+    # documented bound: within 1e-9 rad (0.0001% of the step) sample by sample
+    assert np.max(np.abs(positions - radau)) < 1e-9
+
+
+def test_displacement_table_and_derived_bounds(tasks):
+    task = im.build(tasks["paper-step"], "closed-loop")
+    limit = friction.LuGreParams.from_paper().elastic_limit
+    assert np.all(np.diff(task.table) > 0)  # wider pulses move further (Fig. 6)
+    first = task.usable[0]
+    assert task.table[first] > limit >= task.table[first - 1]  # d1: the first plastic width
+    assert task.d1 == task.table[first] and task.d2 == task.table[task.usable[1]]
+    assert task.d2 - task.d1 < task.d1  # the paper's condition for the offset to help
+    assert task.dead_zone == pytest.approx((task.d2 - task.d1) / 2)  # eq. 11
+    assert task.switching_bound < task.d1 / 2  # eq. 10
+    # below the plastic width the motion is pre-sliding: the mass springs back
+    assert friction.pulse_displacement(0.0005, 3.0) < limit
+
+
+def run(inst, backend):
+    built = solvers.get_backend(backend).build(im.build(inst, "closed-loop"), "default")
+    data = im.data(inst, "closed-loop")
+    result = built.solve(data)
+    return result, im.verify(inst, "closed-loop", result.x, data)
+
+
+def test_standard_controller_limit_cycles_at_about_d1(tasks):
+    _, check = run(tasks["paper-step"], "pid-impulse")
+    m = check.metrics
+    assert check.verified
+    assert 0.5 * m["d1"] <= m["limit_cycle_pp"] <= 3.0 * m["d1"]
+    assert not math.isnan(m["tail_error"]) and m["pulses"] == 50
+
+
+def test_limit_cycle_offset_ends_in_its_dead_zone_more_accurately(tasks):
+    _, standard = run(tasks["paper-step"], "pid-impulse")
+    _, offset = run(tasks["paper-step"], "limit-cycle-offset")
+    assert offset.verified and offset.metrics["in_dead_zone"]
+    assert offset.metrics["tail_error"] <= offset.metrics["dead_zone"]
+    assert standard.metrics["tail_error"] >= 2.0 * offset.metrics["tail_error"]
+    assert offset.metrics["pulses"] < standard.metrics["pulses"]
+
+
+@pytest.mark.parametrize("backend", ["optimal-schedule-dp", "optimal-schedule-highs"])
+def test_schedules_give_valid_decisions(tasks, backend):
+    result, check = run(tasks["paper-step"], backend)
+    assert check.verified and result.status == "optimal"
+    decisions = result.x.reshape(-1, 3)
+    assert set(np.unique(decisions[:, 2])) <= {0.0, 1.0}
+    widths = decisions[decisions[:, 0] > 0, 0]
+    assert np.all(np.isin(widths, im.build(tasks["paper-step"], "closed-loop").widths))
+
+
+def test_verification_rejects_decisions_off_the_grid(tasks):
+    inst = tasks["paper-step"]
+    result, _ = run(inst, "pid-impulse")
+    bad = result.x.reshape(-1, 3).copy()
+    bad[0, 0] = 0.5
+    assert not im.verify(inst, "closed-loop", bad.reshape(-1)).verified
+
+
+def test_monte_carlo_draws_are_seeded_and_perturb_the_plant(tasks):
+    draws = [tasks[f"monte-carlo-small/draw={k:04d}"] for k in range(20)]
+    again = {i.name: i for i in load_instance_file(FILE)}
+    assert all(again[d.name].data == d.data for d in draws)
+    values = np.array([d.data["plant"]["F_s"] for d in draws])
+    assert np.all(np.abs(values / 2.0 - 1) <= 0.1) and values.std() > 0
+    assert len({d.data["step"] for d in draws}) == 20
+
+
+GOOD = FILE.read_text()
+
+
+@pytest.mark.parametrize("change, expected", [
+    (("width_increment_s = 0.0005", "width_increment_s = 0.0"), "controller.width_increment_s: expected a positive width increment"),
+    (("width_increment_s = 0.0005", "width_increment_s = 0.0002"), "finer width grid than the sampling allows"),
+    (("pulse_height = 3.0", "pulse_height = 2.0"), "controller.pulse_height: expected a pulse height above the static friction"),
+    (("sigma_1 = 12000.0", "sigma_1 = -12000.0"), "plant.sigma_1: expected a positive value"),
+    (("F_v = 0.4", "F_v = -0.4"), "plant.F_v: expected a non-negative value"),
+])
+def test_bad_impulse_data_is_refused(tmp_path, capsys, change, expected):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(GOOD.replace(*change, 1))
+    code = main(["run", "--problem-file", str(bad), "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert expected in err and str(bad) in err
+    assert not (tmp_path / "run").exists()
+
+
+def test_model_argument_errors():
+    with pytest.raises(ValueError, match="^width_s:"):
+        friction.pulse_displacement(0.0007, 3.0)
+    with pytest.raises(ValueError, match="^sigma_0:"):
+        friction.LuGreParams(sigma_0=0.0)
