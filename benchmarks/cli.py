@@ -15,15 +15,17 @@ from pathlib import Path
 from problems.errors import InputError
 
 DEFAULT_RESULTS = Path("results") / "runs"
+MAX_TIMEOUT_S = 86400.0
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, exit 2
-        self.exit(2, f"{self.prog}: error: {message}\n")
+    def error(self, message: str):  # one line, exit 2, whichever subcommand
+        self.exit(2, f"ocsuite: error: {message}\n")
 
 
 def _names(values: list[str] | None) -> list[str]:
-    return [n.strip() for v in values or [] for n in v.split(",") if n.strip()]
+    """Comma lists, repeatable; an empty name (``--backend ,``) is kept so that it is refused."""
+    return [n.strip() for v in values or [] for n in v.split(",")]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -101,18 +103,26 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         raise InputError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
     if args.repeats is not None and args.repeats < 1:
         raise InputError(f"--repeats: expected a whole number >= 1, got {args.repeats}")
-    if args.timeout is not None and not args.timeout > 0:
-        raise InputError(f"--timeout: expected a positive number of seconds, got {args.timeout}")
+    if args.timeout is not None and not 0 < args.timeout <= MAX_TIMEOUT_S:
+        raise InputError(f"--timeout: expected a number of seconds in (0, {MAX_TIMEOUT_S:g}], got {args.timeout}")
 
     if args.resume:
-        if args.suite or args.problem_file or args.out:
-            raise InputError("--resume: expected no --suite, --problem-file or --out with it (the run directory fixes them)")
+        given = [flag for flag, value in (("--suite", args.suite), ("--problem-file", args.problem_file), ("--out", args.out),
+                                          ("--problem", args.problem), ("--instance", args.instance), ("--backend", args.backend),
+                                          ("--settings", args.settings), ("--smoother", args.smoother),
+                                          ("--repeats", args.repeats), ("--timeout", args.timeout)) if value]
+        if given:
+            raise InputError(f"--resume: expected no {given[0]} with it (the run directory fixes the cases)")
         store = RunStore.open(args.resume)
         done = store.done_case_ids()
         cases = [c for c in store.cases() if c["case_id"] not in done]
         resumed = store.run_info().get("resumed", [])
-        store.update_run_info(resumed=resumed + [_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")])
+        store.update_run_info(resumed=resumed + [{
+            "utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "command": ["ocsuite", *argv], "workers": args.jobs}])
         workers = args.jobs
+        for case in cases:
+            case["workers"] = workers
     else:
         if args.suite and args.problem_file:
             raise InputError("--problem-file: expected either --suite or --problem-file, not both")
@@ -121,6 +131,8 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
             backends=_names(args.backend), settings=_names(args.settings),
             smoothers=_names(args.smoother), repeats=args.repeats, timeout_s=args.timeout,
         )
+        if args.suite == "":
+            raise InputError("--suite: expected a suite name or a .toml path")
         plan = (plan_problem_files(args.problem_file, sel) if args.problem_file
                 else plan_suite(args.suite or DEFAULT_SUITE, sel))
         run_id = environment.new_run_id()

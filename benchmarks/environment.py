@@ -15,7 +15,7 @@ THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"
                     "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
 PACKAGES = ("casadi", "scipy", "numpy", "osqp", "qpsolvers", "toppra", "ruckig", "pandas",
             "pyarrow", "matplotlib", "jsonschema", "tqdm", "clarabel", "daqp", "highspy",
-            "piqp", "proxsuite", "quadprog", "scs", "ecos", "cvxopt")
+            "piqp", "proxsuite", "quadprog", "scs", "ecos", "cvxopt", "qpalm", "numba")
 
 
 def pin_threads() -> dict:
@@ -30,9 +30,25 @@ def new_run_id() -> str:
     return f"{stamp}-{secrets.token_hex(3)}"
 
 
+SOURCE_DIR = Path(__file__).resolve().parent.parent
+
+
+def _checkout() -> Path | None:
+    """The ocsuite checkout: the source tree of this package, or, for an installed copy,
+    the working directory when it is an ocsuite checkout."""
+    for candidate in (SOURCE_DIR, Path.cwd()):
+        pyproject = candidate / "pyproject.toml"
+        if (candidate / ".git").exists() and pyproject.is_file() and 'name = "ocsuite"' in pyproject.read_text():
+            return candidate
+    return None
+
+
 def _git(*args: str) -> str | None:
+    checkout = _checkout()
+    if checkout is None:
+        return None
     try:
-        out = subprocess.run(["git", *args], cwd=os.getcwd(), capture_output=True, text=True, timeout=10)
+        out = subprocess.run(["git", *args], cwd=checkout, capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
         return None
     return out.stdout.strip() if out.returncode == 0 else None
@@ -60,7 +76,7 @@ def package_versions() -> dict:
 
 def describe(run_id: str, argv: list[str], suite: str, suite_hash: str, executor: str, workers: int) -> dict:
     commit = _git("rev-parse", "HEAD")
-    status = _git("status", "--porcelain", "--untracked-files=no")
+    status = _git("status", "--porcelain")
     return {
         "run_id": run_id,
         "started_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),

@@ -6,6 +6,7 @@ the rows) and an output directory, and returns ``[(title, path)]``.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +42,11 @@ def _pick(frame: pd.DataFrame, instance: str, formulation: str, smoother: str = 
     return rows.sort_values(["backend", "settings", "repeat"]).iloc[0]
 
 
+def safe_name(name: str) -> str:
+    """An instance name as a file name: every character but letters, digits, '.', '-' -> '_'."""
+    return re.sub(r"[^A-Za-z0-9.-]", "_", name)
+
+
 SLIDER_NAMES = [f"l{i}{j}" for i in (1, 2, 3) for j in (1, 2)]
 
 
@@ -74,7 +80,7 @@ def slider_planning(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> list[t
             np.atleast_1d(axes)[-1].set_xlabel("time (s)")
             np.atleast_1d(axes)[0].legend(ncol=6, fontsize=7, loc="upper right")
             fig.tight_layout()
-            path = Path(out_dir) / f"slider_planning_{instance}_sliders.png"
+            path = Path(out_dir) / f"slider_planning_{safe_name(instance)}_sliders.png"
             fig.savefig(path, dpi=90, metadata={"Software": None})
             plt.close(fig)
             out.append((f"{instance}: slider trajectories", path))
@@ -107,7 +113,7 @@ def _ellipses(plt, instance: str, row, arrays: dict, out_dir: Path) -> Path:
     ax.set_ylabel("y (mm)")
     ax.set_title(f"{instance}: rate-limited, {row.backend}", fontsize=9)
     fig.tight_layout()
-    path = Path(out_dir) / f"slider_planning_{instance}_ellipses.png"
+    path = Path(out_dir) / f"slider_planning_{safe_name(instance)}_ellipses.png"
     fig.savefig(path, dpi=90, metadata={"Software": None})
     plt.close(fig)
     return path
@@ -144,10 +150,10 @@ def accommodation_region(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> l
         ax.set_xlim(arrays["cx"].min(), arrays["cx"].max())
         ax.set_ylim(arrays["cy"].min(), arrays["cy"].max())
         ax.set_aspect("equal")
-        ax.set_title(f"{instance}: centre-of-accommodation region (shaded: eq. 19, 0 < gamma <= 8)", fontsize=8)
+        ax.set_title(f"{instance}: centre-of-accommodation region (shaded: the eq. 19 family)", fontsize=8)
         ax.legend(fontsize=7, loc="lower right")
         fig.tight_layout()
-        path = Path(out_dir) / f"accommodation_region_{instance}.png"
+        path = Path(out_dir) / f"accommodation_region_{safe_name(instance)}.png"
         fig.savefig(path, dpi=90, metadata={"Software": None})
         plt.close(fig)
         out.append((f"{instance}: centre-of-accommodation region (Fig. 10)", path))
@@ -190,7 +196,7 @@ def inverse_accommodation(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> 
         if arrays is None or "smoothed_t" not in arrays:
             continue
         fig, ax = plt.subplots(figsize=(8, 3.2))
-        times = np.linspace(0.0, arrays["smoothed_t"].max(), len(arrays["alpha"]))
+        times = arrays["times"]
         used = np.flatnonzero(arrays["alpha"].max(axis=0) > 1e-9)
         for j in used:
             line, = ax.plot(arrays["smoothed_t"], arrays["smoothed_position"][:, j], lw=1)
@@ -199,7 +205,7 @@ def inverse_accommodation(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> 
         ax.set_ylabel("basis coefficient")
         ax.set_title(f"{instance}: damper schedule (dots: per-point optimum; lines: Ruckig), {row.backend}", fontsize=8)
         fig.tight_layout()
-        path = Path(out_dir) / f"inverse_accommodation_{instance}_schedule.png"
+        path = Path(out_dir) / f"inverse_accommodation_{safe_name(instance)}_schedule.png"
         fig.savefig(path, dpi=90, metadata={"Software": None})
         plt.close(fig)
         out.append((f"{instance}: damper schedule", path))

@@ -15,6 +15,7 @@ import pandas as pd
 
 from benchmarks.figures import FIGURES
 from benchmarks.store import load_results
+from problems.errors import InputError
 from solvers.base import STATUSES
 
 
@@ -68,7 +69,7 @@ def instance_table(frame: pd.DataFrame) -> str:
 
 
 def slider_planning_table(frame: pd.DataFrame) -> str:
-    """Per instance, formulation, backend and smoother: the scores of the planning issue."""
+    """Per instance, formulation, backend and smoother: the path scores."""
     cols = ["metric_mean_max_stiffness_index", "metric_loss_vs_raw_pct", "metric_largest_step_mm",
             "metric_step_limit_mm", "metric_velocity_limit_ratio", "metric_acceleration_limit_ratio",
             "metric_jerk_limit_ratio", "metric_duration_s", "metric_path_deviation_max_mm",
@@ -99,8 +100,9 @@ def region_table(frame: pd.DataFrame) -> str:
                      f"middle-parallel lines at {r.metric_middle_line_low:.4f} and {r.metric_middle_line_high:.4f} from the middle axis"])
         rows.append([r.instance, r.backend,
                      "eq. 19 (beta diag(3, 1, gamma), 0 <= gamma <= 8) covers the region",
-                     f"closed form for every gamma in (0, 8]: {int(r.metric_family_lp_mismatch)} grid points differ from the LP region; "
-                     f"at gamma = 0 exactly every point qualifies (diag(3, 1, 0) is singular)"])
+                     f"closed form for every gamma in [{r.metric_family_gamma_low:g}, {r.metric_family_gamma_high:g}] with "
+                     f"diag({r.metric_family_a:g}, {r.metric_family_b:g}, gamma): {int(r.metric_family_lp_mismatch)} grid points "
+                     f"differ from the LP region; at gamma = 0 exactly every point qualifies (the diagonal is singular)"])
     return _table(["instance", "backend", "paper (Section 4.2)", "suite"], rows)
 
 
@@ -122,6 +124,7 @@ def impulse_table(frame: pd.DataFrame) -> str:
     """Per controller: the single instances, and the Monte-Carlo draws aggregated
     (success = final error within the dead zone; error quantiles)."""
     rows = []
+    frame = frame[frame["verified"]]
     single = frame[~frame["instance"].str.contains("/draw=")]
     for (instance, backend, smoother), g in single.groupby(["instance", "backend", "smoother"], sort=True):
         r = g.iloc[0]
@@ -176,6 +179,8 @@ def render(frame: pd.DataFrame, info: dict, figures: dict | None = None) -> str:
 def write_report(run_dir: Path, out: Path | None = None) -> Path:
     frame, info = load_results(run_dir)
     out_dir = Path(out) if out else Path(run_dir)
+    if any(p.exists() and not p.is_dir() for p in (out_dir, *out_dir.parents)):
+        raise InputError(f"--out: {out_dir} is (inside) a file; expected a directory")
     out_dir.mkdir(parents=True, exist_ok=True)
     figures = {problem: draw(frame, Path(run_dir), out_dir)
                for problem, draw in FIGURES.items() if problem in set(frame["problem"])}

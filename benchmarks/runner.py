@@ -127,8 +127,12 @@ class _Queue:
     def __bool__(self) -> bool:
         return bool(self.groups)
 
-    def take(self, preferred: tuple | None) -> dict:
-        key = preferred if preferred in self.groups else next(iter(self.groups))
+    def take(self, preferred: tuple | None, held: set) -> dict:
+        """The next case of the worker's own group, else of a group no busy worker holds."""
+        if preferred in self.groups:
+            key = preferred
+        else:
+            key = next((k for k in self.groups if k not in held), next(iter(self.groups)))
         group = self.groups[key]
         case = group.popleft()
         if not group:
@@ -177,7 +181,8 @@ def run_local(cases: list[dict], store: RunStore, jobs: int = 1, plugins: list[s
         while queue or any(w.case is not None for w in workers):
             for worker in workers:
                 if worker.case is None and queue:
-                    worker.send(queue.take(worker.key))
+                    held = {w.key for w in workers if w.case is not None}
+                    worker.send(queue.take(worker.key, held))
             busy = [w for w in workers if w.case is not None]
             now = time.perf_counter()
             deadline = min(w.sent_at + w.case["timeout_s"] for w in busy)

@@ -73,6 +73,8 @@ class RunStore:
     @classmethod
     def create(cls, directory: Path, cases: list[dict], run_info: dict) -> "RunStore":
         directory = Path(directory)
+        if any(p.exists() and not p.is_dir() for p in (directory, *directory.parents)):
+            raise InputError(f"--out: {directory} is (inside) a file; expected a directory")
         if (directory / "cases.json").exists():
             raise InputError(f"--out: {directory} already holds a run (use --resume {directory} to finish it)")
         directory.mkdir(parents=True, exist_ok=True)
@@ -88,14 +90,28 @@ class RunStore:
         if not (directory / "cases.json").is_file() or not (directory / "run.json").is_file():
             raise InputError(f"--resume: {directory} is not a run directory (no cases.json and run.json)")
         store = cls(directory)
+        store.cases()
+        store.run_info()
         store._rows = store._read_rows(truncate=True)
         return store
 
+    def _json(self, name: str, kind: type):
+        try:
+            doc = json.loads((self.dir / name).read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+            raise InputError(f"{self.dir / name}: not a readable JSON file ({type(err).__name__})") from None
+        if not isinstance(doc, kind):
+            raise InputError(f"{self.dir / name}: expected a JSON {kind.__name__}")
+        return doc
+
     def cases(self) -> list[dict]:
-        return json.loads((self.dir / "cases.json").read_text())
+        cases = self._json("cases.json", list)
+        if not cases or not all(isinstance(c, dict) and "case_id" in c for c in cases):
+            raise InputError(f"{self.dir / 'cases.json'}: expected a non-empty list of cases")
+        return cases
 
     def run_info(self) -> dict:
-        return json.loads((self.dir / "run.json").read_text())
+        return self._json("run.json", dict)
 
     def update_run_info(self, **changes) -> None:
         info = self.run_info()
@@ -111,9 +127,12 @@ class RunStore:
             if not line.endswith(b"\n"):
                 break  # a line cut off by a kill
             try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
+                row = json.loads(line)
+            except (json.JSONDecodeError, UnicodeDecodeError):
                 break
+            if not isinstance(row, dict) or "case_id" not in row:
+                raise InputError(f"{self.rows_path}: line {len(rows) + 1}: expected a result row (a JSON object with a case_id)")
+            rows.append(row)
             good += len(line)
         if truncate and good < len(data):
             with self.rows_path.open("r+b") as fh:
@@ -170,6 +189,7 @@ def load_results(directory: Path) -> tuple[pd.DataFrame, dict]:
     if not (directory / "run.json").is_file():
         raise InputError(f"{directory}: not a run directory (no run.json)")
     store = RunStore(directory)
+    store.run_info()
     rows = store._read_rows()
     if not rows:
         raise InputError(f"{directory}: the run has no finished case yet")

@@ -34,7 +34,7 @@ SUITE_SCHEMA = {
         "name": {"type": "string", "minLength": 1},
         "description": {"type": "string"},
         "repeats": {"type": "integer", "minimum": 1},
-        "timeout_s": {"type": "number", "exclusiveMinimum": 0},
+        "timeout_s": {"type": "number", "exclusiveMinimum": 0, "maximum": 86400},
         "seed": {"type": "integer", "minimum": 0},
         "entry": {"type": "array", "minItems": 1, "items": {
             "type": "object",
@@ -96,6 +96,11 @@ def _check_names(where: str, names: list[str], known: list[str], what: str) -> N
 def check_selection(sel: Selection) -> None:
     from problems import problem_names
 
+    for flag, names in (("--problem", sel.problems), ("--instance", sel.instances), ("--backend", sel.backends),
+                        ("--settings", sel.settings), ("--smoother", sel.smoothers)):
+        if names is not None and any(not n for n in names):
+            raise InputError(f"{flag}: expected a non-empty name")
+
     _check_names("--backend", sel.backends, sorted(solvers.backends()), "backend")
     _check_names("--smoother", sel.smoothers, sorted(solvers.smoother_registry()), "smoother")
     _check_names("--settings", sel.settings, list(SETTINGS), "settings profile")
@@ -119,7 +124,7 @@ def expand_entry(problem_path: Path, instances: list[Instance], entry: dict, sel
     smoother_names = entry.get("smoothers", all_smoothers)
     _check_names(f"{where}.backends", backend_names, all_backends, "backend")
     _check_names(f"{where}.smoothers", smoother_names, all_smoothers, "smoother")
-    settings = entry.get("settings", ["default"])
+    settings = entry.get("settings", sel.settings or ["default"])
     if sel.backends:
         backend_names = [b for b in backend_names if b in sel.backends]
     if sel.smoothers:
@@ -127,6 +132,11 @@ def expand_entry(problem_path: Path, instances: list[Instance], entry: dict, sel
     if sel.settings:
         settings = [s for s in settings if s in sel.settings]
     patterns = entry.get("instances", ["*"])
+    if "formulations" in entry and instances:
+        known_forms = {f for inst in instances for f in get_problem(inst.problem).formulations(inst)}
+        for f in entry["formulations"]:
+            if f not in known_forms:
+                raise InputError(f"{where}.formulations: unknown formulation {f!r} (expected one of: {', '.join(sorted(known_forms))})")
     cases = []
     for inst in instances:
         if sel.problems and inst.problem not in sel.problems:
@@ -209,12 +219,18 @@ def plan_problem_files(paths: list[str], sel: Selection) -> Plan:
 
 
 def _unique(cases: list[dict], where: Path) -> list[dict]:
-    seen: set[str] = set()
+    """Drop a case listed twice by the same file; refuse two files with one instance name."""
+    seen: dict[str, str] = {}
     out = []
     for case in cases:
-        if case["case_id"] not in seen:
-            seen.add(case["case_id"])
-            out.append(case)
+        source = case["instance"]["source"]
+        if case["case_id"] in seen:
+            if seen[case["case_id"]] != source:
+                raise InputError(f"{source}: instance {case['instance']['name']!r} is also in {seen[case['case_id']]}; "
+                                 "expected instance names unique across the files of a run")
+            continue
+        seen[case["case_id"]] = source
+        out.append(case)
     if not out:
         raise InputError(f"{where}: the selection matches no case (check --problem, --instance, --backend, --settings, --smoother)")
     return out

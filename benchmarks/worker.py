@@ -131,14 +131,14 @@ def _run(case: dict, cache: Cache, row: dict) -> None:
     if smoother.name != "none" and not shapes_reference:
         motion = problem.motion(instance, formulation_name, result.x)
         if motion is None:
-            row["message"] = "smoother: this instance has no motion to smooth"
+            row.update(status="skipped", message="smoother: this instance has no motion to smooth")
             return
         t = time.perf_counter()
         try:
             trajectory = smoother.smooth(motion)
         except Exception as err:
             row["smooth_time_s"] = time.perf_counter() - t
-            row["message"] = f"smoother: {_first_line(err)}"
+            row.update(status="error", message=f"smoother: {_first_line(err)}")
             return
         row["smooth_time_s"] = time.perf_counter() - t
         scores = problem.score_motion(instance, formulation_name, result.x, trajectory)

@@ -1,4 +1,4 @@
-"""Mechanically implementable accommodation matrices (seed 001, Goswami and Peshkin).
+"""Mechanically implementable accommodation matrices (Goswami and Peshkin 1999).
 
 Joint-space accommodation matrices that a hydraulic network of dampers can synthesise
 are the dominant matrices (Definition 2); they form a polyhedral convex cone whose n^2
@@ -220,7 +220,10 @@ def parallel_2dof_task_from_joint(x: float, y: float, base_width: float = 1.0) -
     (-w/2, 0) and (w/2, 0) to the end point (x, y); joint rates are u_i . v, so
     ^tJ_j = U^-1 with U's rows the unit cylinder directions."""
     p = np.array([x, y], dtype=float)
-    U = np.array([(p - a) / np.linalg.norm(p - a) for a in (np.array([-base_width / 2, 0.0]), np.array([base_width / 2, 0.0]))])
+    anchors = (np.array([-base_width / 2, 0.0]), np.array([base_width / 2, 0.0]))
+    if any(np.linalg.norm(p - a) == 0 for a in anchors):
+        raise np.linalg.LinAlgError("the end point sits on a cylinder pivot")
+    U = np.array([(p - a) / np.linalg.norm(p - a) for a in anchors])
     return np.linalg.inv(U)
 
 

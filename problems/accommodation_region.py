@@ -1,4 +1,4 @@
-"""Centre-of-accommodation region of the planar wrist (seed 001, Section 4.2, Fig. 10).
+"""Centre-of-accommodation region of the planar wrist (Goswami and Peshkin, Section 4.2, Fig. 10).
 
 A task point (t_x, t_y) (platform frame) belongs to the region when some positive
 diagonal task-space matrix A_t = diag(d) gives a dominant joint-space matrix
@@ -248,6 +248,8 @@ def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
         "family_region_points": int(family.sum()),
         "family_outside_lp_region": int(np.sum(family & ~region)),
         "family_lp_mismatch": int(np.sum(family != region)),
+        "family_a": float(d["family_diagonal"][0]), "family_b": float(d["family_diagonal"][1]),
+        "family_gamma_low": float(d["family_gamma_range"][0]), "family_gamma_high": float(d["family_gamma_range"][1]),
         "family_fine_region_fraction": float(family_fine.mean()),
         "lp_violation": float(max(violations)),
         **compare_with_paper(X, Y, region),

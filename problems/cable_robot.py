@@ -1,4 +1,4 @@
-"""Planar elastic mobile cable robot (seed 000, Section II).
+"""Planar elastic mobile cable robot (Zhou et al., Section II).
 
 Three cables, each in series with a linear spring, pull a point-mass end-effector
 ``x_e``. On side ``i`` of an equilateral triangle of tracks two sliders travel:

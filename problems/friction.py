@@ -1,4 +1,4 @@
-"""A unit mass with LuGre friction (seed 002, eqs. 1-4) and the PID + impulse hybrid stage.
+"""A unit mass with LuGre friction (van Duin et al., eqs. 1-4) and the PID + impulse hybrid stage.
 
     dz/dt = v - |v| z / g(v)                                   (eq. 1)
     g(v) = (F_C + (F_s - F_C) exp(-(v / v_s)^2)) / sigma_0      (eq. 2)

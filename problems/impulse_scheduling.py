@@ -1,4 +1,4 @@
-"""Impulse-width scheduling for a PID + impulse controller under LuGre friction (seed 002).
+"""Impulse-width scheduling for a PID + impulse controller under LuGre friction (van Duin et al.).
 
 A unit mass with LuGre friction (eqs. 1-4, :mod:`problems.friction`) must reach a
 position step. The hybrid controller of Fig. 3 runs a PID at 2 kHz and, every impulse

@@ -1,4 +1,4 @@
-"""The nearest mechanically implementable task-space accommodation (seed 001, Sections 3-5).
+"""The nearest mechanically implementable task-space accommodation (Goswami and Peshkin, Sections 3-5).
 
 Given a target task-space matrix A_t* and a wrist (joint-from-task Jacobian J), find
 basis coefficients alpha >= 0 (optionally alpha <= a per-damper bound: range-limited
@@ -101,15 +101,15 @@ def _random_psd(n: int, seed: int, low: float, high: float) -> np.ndarray:
     return Q @ np.diag(rng.uniform(low, high, n)) @ Q.T
 
 
-def _checked_matrix(value, n: int, source: str, where: list, name: str, psd: bool = False) -> np.ndarray:
-    try:
-        if name == "target":
-            model.as_square(value, name)
-        else:
-            np.asarray(value, dtype=float)
-    except ValueError as err:
-        raise _fail(source, where, str(err).split(": ", 1)[1]) from None
+def _checked_matrix(value, n: int, source: str, where: list, name: str) -> np.ndarray:
+    if not all(isinstance(row, list) and len(row) == len(value) for row in value):
+        raise _fail(source, where, f"expected a square matrix (every row as long as the number of rows, {n} for this wrist)")
     arr = np.asarray(value, dtype=float)
+    if name == "target":
+        try:
+            model.as_square(arr, name)
+        except ValueError as err:
+            raise _fail(source, where, str(err).split(": ", 1)[1]) from None
     if arr.shape != (n, n):
         raise _fail(source, where, f"expected a {n} x {n} matrix for this wrist, got shape {arr.shape}")
     if name == "weights" and np.any(arr < 0):
@@ -159,6 +159,8 @@ def expand(doc: dict, source: str) -> list[Instance]:
             targets = [(f"{raw['name']}/seed={spec['seed'] + k}", _random_psd(n, spec["seed"] + k, low, high))
                        for k in range(spec["count"])]
         for name, target in targets:
+            if not np.any(weights * target):
+                raise _fail(source, where + [sources[0]], "expected a non-zero (weighted) target matrix")
             if np.min(np.linalg.eigvalsh(target)) < -1e-12 * max(1.0, np.abs(target).max()):
                 raise _fail(source, where + [sources[0]], "expected a positive semidefinite target (an accommodation matrix)")
             data = {
@@ -311,7 +313,7 @@ def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
     return Verification(
         verified=bool(verified), objective=metrics["residual_norm"], primal_residual=kkt["kkt_primal"],
         metrics=metrics,
-        artifacts={"alpha": alphas, "points": points(instance)} if d["schedule"] else {},
+        artifacts={"alpha": alphas, "points": points(instance), "times": _schedule_times(instance)} if d["schedule"] else {},
     )
 
 

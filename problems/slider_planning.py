@@ -1,4 +1,4 @@
-"""Trajectory-constrained slider planning (seed 000, Section IV).
+"""Trajectory-constrained slider planning (Zhou et al., Section IV).
 
 The end-effector follows a path (the circle of radius 60 mm about (0, 0), counter-clockwise
 from (-60, 0), or a straight line) under a uniform time law; at every path point the
@@ -61,8 +61,8 @@ LIMITS_SCHEMA = {
 }
 TOLERANCE_SCHEMA = {
     "type": "object", "additionalProperties": False,
-    "required": ["equilibrium_N", "bounds_mm", "path_mm"],
-    "properties": {"equilibrium_N": _positive, "bounds_mm": _positive, "path_mm": _positive},
+    "required": ["equilibrium_N", "bounds_mm"],
+    "properties": {"equilibrium_N": _positive, "bounds_mm": _positive},
 }
 INSTANCE_PROPERTIES = {
     "name": {"type": "string", "minLength": 1},

@@ -1,4 +1,4 @@
-"""Single-point stiffness shaping of the elastic mobile cable robot (seed 000, Section III).
+"""Single-point stiffness shaping of the elastic mobile cable robot (Zhou et al., Section III).
 
 Problem (eq. 7): choose the sliders ``l`` so that the end-effector rests at a given
 point ``x_e`` (equilibrium, eq. 1), sliders stay in range and every spring is
@@ -44,6 +44,9 @@ OBJECTIVES = {
     "max_stiffness": (("eq10",), "max"),
 }
 REDUNDANCY = ("full", "tension-only")
+# below this lambda_max / lambda_min the major axis is ill-defined (it is undefined at
+# isotropy), so a directional answer there is not verified: |v^T u| would mean nothing
+MIN_DIRECTIONAL_KAPPA = 1.01
 
 _number = {"type": "number"}
 _positive = {"type": "number", "exclusiveMinimum": 0}
@@ -382,6 +385,7 @@ def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
         and bound_violation <= tol["bounds_mm"]
         and extension_violation <= tol["bounds_mm"]
         and metrics["lambda_min"] > 0
+        and (d["objective"] != "directional" or metrics["kappa"] >= MIN_DIRECTIONAL_KAPPA)
     )
     metrics.update(
         equilibrium_residual_N=equilibrium,

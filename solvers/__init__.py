@@ -33,7 +33,12 @@ def load_plugins(modules: list[str]) -> None:
     for name in modules:
         if not name or name in _PLUGINS:
             continue
-        module = importlib.import_module(name)
+        try:
+            module = importlib.import_module(name)
+        except ImportError as err:
+            from problems.errors import InputError
+
+            raise InputError(f"{PLUGIN_ENV}: cannot import backend module {name!r} ({err})") from None
         for backend in getattr(module, "BACKENDS", []):
             register_backend(backend)
         for smoother in getattr(module, "SMOOTHERS", []):

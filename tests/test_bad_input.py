@@ -93,6 +93,8 @@ def test_unknown_suite_name(capsys, tmp_path):
 
 @pytest.mark.parametrize("args, text", [
     (["--jobs", "0"], "--jobs"), (["--repeats", "0"], "--repeats"), (["--timeout", "-1"], "--timeout"),
+    (["--timeout", "inf"], "--timeout"), (["--backend", ","], "--backend: expected a non-empty name"),
+    (["--suite", ""], "--suite"),
     (["--settings", "fast"], "--settings"), (["--instance", "no-such-*"], "matches no case"),
 ])
 def test_bad_arguments(capsys, tmp_path, args, text):
@@ -108,3 +110,33 @@ def test_command_line_error_is_one_line_without_traceback(tmp_path):
     assert not (tmp_path / "run").exists()
     usage = run_cli("run", "--jobs", "two")
     assert usage.returncode == 2 and len(usage.stderr.strip().splitlines()) == 1
+    assert usage.stderr.startswith("ocsuite: error: argument --jobs")
+
+
+def test_out_inside_a_file_is_refused(capsys, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code, err = run_main(capsys, "run", "--instance", "centre-max-stiffness-full", "--backend", "casadi-ipopt",
+                         "--out", str(blocker / "sub"))
+    assert code == 2 and "is (inside) a file" in err and len(err.strip().splitlines()) == 1
+
+
+def test_resume_refuses_selection_options(capsys, tmp_path):
+    code, err = run_main(capsys, "run", "--resume", str(tmp_path), "--backend", "casadi-ipopt")
+    assert code == 2 and err.startswith("ocsuite: error: --resume: expected no --backend")
+
+
+def test_same_instance_name_in_two_files_is_refused(capsys, tmp_path):
+    copy = write(tmp_path, GOOD, "copy.toml")
+    code, err = run_main(capsys, "run", "--problem-file", str(BUNDLED), "--problem-file", str(copy),
+                         "--instance", "centre-max-stiffness-full", "--backend", "casadi-ipopt", "--out", str(tmp_path / "run"))
+    assert code == 2 and "also in" in err and not (tmp_path / "run").exists()
+
+
+def test_not_utf8_and_report_on_a_non_run(capsys, tmp_path):
+    binary = tmp_path / "bin.toml"
+    binary.write_bytes(b"problem = \"\xff\xfe\"\n")
+    code, err = run_main(capsys, "run", "--problem-file", str(binary), "--out", str(tmp_path / "run"))
+    assert code == 2 and "not valid TOML" in err
+    code, err = run_main(capsys, "report", str(tmp_path))
+    assert code == 2 and "not a run directory" in err

@@ -55,7 +55,9 @@ def test_killed_run_resumes_with_every_case_once(tmp_path):
     proc.wait()
     before = read_rows(out)
     assert 4 <= len(before) < 25
-    assert (out / "results.parquet").exists() or len(before) < 25  # finished rows are readable as JSON lines
+    # the snapshot written while the run went holds finished rows only
+    if (out / "results.parquet").exists():
+        assert set(pd.read_parquet(out / "results.parquet")["case_id"]) <= {r["case_id"] for r in before}
 
     resumed = run_cli("run", "--resume", str(out), plugins=PLUGINS)
     assert resumed.returncode == 0, resumed.stderr

@@ -1,4 +1,4 @@
-"""Trajectory-constrained slider planning (seed 000, Section IV): Figs. 7-8 claims."""
+"""Trajectory-constrained slider planning (Zhou et al., Section IV): Figs. 7-8 claims."""
 
 import dataclasses
 

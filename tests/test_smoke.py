@@ -44,3 +44,10 @@ def test_list_shows_backends_and_availability():
     for name in ("casadi-ipopt", "casadi-sqpmethod", "casadi-qrsqp", "scipy-slsqp", "scipy-trust-constr", "ruckig"):
         assert name in proc.stdout
     assert "available" in proc.stdout and "centre-isotropic-full" in proc.stdout
+
+
+def test_figure_file_names_are_safe_for_any_instance_name():
+    from benchmarks.figures import safe_name
+
+    assert safe_name("random-n3/seed=200") == "random-n3_seed_200"
+    assert "/" not in safe_name("grid/x=-100,y=50")

@@ -1,4 +1,4 @@
-"""The paper's single-point claims (seed 000, Figs. 3-6), checked through the suite's own path."""
+"""The paper's single-point claims (Zhou et al., Figs. 3-6), checked through the suite's own path."""
 
 import dataclasses
 
@@ -30,7 +30,7 @@ def test_eq8_and_smooth_formulations_agree_where_both_converge(instances):
     inst = instances["centre-isotropic-tension-only"]
     _, a = solve(inst, "smooth")
     _, b = solve(inst, "eq8")
-    assert a.verified and b.verified
+    assert a.verified and b.verified  # both are checked by the model before they are compared
     assert abs(a.objective - b.objective) < 1e-6
 
 
@@ -44,6 +44,7 @@ def test_max_stiffness_raises_eq10_over_the_initial_configuration(instances, nam
 def test_full_redundancy_beats_tension_only_on_eq10(instances):
     _, full = solve(instances["centre-max-stiffness-full"], "eq10")
     _, tension = solve(instances["centre-max-stiffness-tension-only"], "eq10")
+    assert full.verified and tension.verified
     assert full.objective > tension.objective
 
 
