@@ -146,7 +146,31 @@ def impulse_table(frame: pd.DataFrame) -> str:
                        f"{g['metric_tail_error'].median():.3g}"])
         parts += ["", _table(["Monte Carlo", "controller", "draws", "final error in dead zone", "median |e|",
                               "90% |e|", "max |e|", "median tail |e|"], mc)]
+        parts += ["", *_schedule_verdicts(draws)]
     return "\n".join(parts)
+
+
+def _schedule_verdicts(draws: pd.DataFrame) -> list[str]:
+    """Where each optimal schedule is, or is not, as accurate as the limit-cycle offset."""
+    lines = []
+    for family, group in draws.groupby("family", sort=True):
+        offset = group[group.backend == "limit-cycle-offset"]
+        if offset.empty:
+            continue
+        base_rate, base_median = offset["metric_in_dead_zone"].mean(), offset["metric_final_error"].median()
+        for backend, g in group[group.backend.str.startswith("optimal-schedule")].groupby("backend", sort=True):
+            rate, median = g["metric_in_dead_zone"].mean(), g["metric_final_error"].median()
+            as_good = rate >= base_rate and median <= base_median
+            verdict = "at least as accurate as" if as_good else "less accurate than"
+            why = "" if as_good else (
+                " A likely reason, not isolated here: its displacement table is measured from rest, while in the"
+                " closed loop a pulse often starts with the bristles still loaded by the previous one and the PID"
+                " acting too, so the predicted displacements are off; and it waits for the mass to stop, which"
+                " costs time over the horizon.")
+            lines.append(f"- {family}: {backend} ends in the dead zone on {100 * rate:.0f}% of the draws "
+                         f"(median |e| {median:.3g}) against {100 * base_rate:.0f}% ({base_median:.3g}) for "
+                         f"limit-cycle-offset: {verdict} it.{why}")
+    return lines
 
 
 PROBLEM_TABLES = {"impulse_scheduling": ("Controllers", impulse_table),
