@@ -105,9 +105,9 @@ def main() -> None:
     t = time.perf_counter()
     # a pilot run sizes the final one: the half-width shrinks as 1/sqrt(samples)
     pilot = 1_000_000
-    estimate, low, high = model.dominant_fraction_sample(6, pilot, seed=args.seed, tilt=5.0)
-    samples = int(pilot * ((high - low) / 2.0 / (0.01 * estimate)) ** 2 * 1.25) + 1
-    estimate, low, high = model.dominant_fraction_sample(6, samples, seed=args.seed + 1, tilt=5.0)
+    estimate, low, high = model.dominant_fraction_sample(6, pilot, seed=args.seed, tilt=3.5)
+    samples = int(pilot * ((high - low) / 2.0 / (0.01 * estimate)) ** 2 * 1.5) + 1
+    estimate, low, high = model.dominant_fraction_sample(6, samples, seed=args.seed + 1, tilt=3.5)
     elapsed = time.perf_counter() - t
     exact = model.dominant_fraction_exact(6)
     print(f"n = 6 cone fraction: {estimate:.5g} [{low:.5g}, {high:.5g}] (+/-{(high - low) / 2 / estimate * 100:.2f}%) "

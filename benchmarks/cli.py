@@ -63,9 +63,13 @@ def cmd_list() -> int:
     for path in bundled_instance_files():
         instances = load_instance_file(path)
         print(f"  {path.name}: {len(instances)} instances")
-        for inst in instances:
-            forms = ",".join(get_problem(inst.problem).formulations(inst))
-            print(f"    {inst.problem}  {inst.name}  [{forms}]")
+        groups: dict[str, list] = {}
+        for inst in instances:  # expanded instances (grids, draws) print as one group
+            groups.setdefault(inst.name.split("/")[0] + ("/*" if "/" in inst.name else ""), []).append(inst)
+        for name, members in groups.items():
+            forms = ",".join(get_problem(members[0].problem).formulations(members[0]))
+            count = f" ({len(members)} instances)" if len(members) > 1 or name.endswith("/*") else ""
+            print(f"    {members[0].problem}  {name}{count}  [{forms}]")
     print("known problems: " + ", ".join(problem_names()))
     print("backends:")
     for name, backend in sorted(solvers.backends().items()):

@@ -112,7 +112,7 @@ def cone_table(frame: pd.DataFrame) -> str:
 
     rows = []
     for n in range(2, 7):
-        tilt = 0.0 if n <= 4 else 5.0
+        tilt = 0.0 if n <= 4 else 3.5
         estimate, low, high = dominant_fraction_sample(n, 400_000, seed=n, tilt=tilt)
         exact = dominant_fraction_exact(n)
         rows.append([str(n), f"{exact:.6g}", f"{estimate:.6g}", f"[{low:.6g}, {high:.6g}]",
