@@ -16,7 +16,7 @@ def run_cli(*args: str, plugins: str = "", cwd: Path | None = None, timeout: flo
                           env=env, capture_output=True, text=True, timeout=timeout)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def instances():
     from problems.instances import load_instance_file
 
