@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import os
 import sys
 from pathlib import Path
 
@@ -187,6 +188,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         print(f"ocsuite: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader (``| head``) went away: not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover
