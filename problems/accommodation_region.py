@@ -28,7 +28,7 @@ import numpy as np
 from problems import accommodation as model
 from problems.errors import InputError
 from problems.formulation import LPBatch, Verification
-from problems.instances import Instance, key_path
+from problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "accommodation_region"
 MOTION_KIND = "none"
@@ -48,17 +48,7 @@ INSTANCE_PROPERTIES = {
     "tolerances": {"type": "object", "additionalProperties": False, "required": ["lp"],
                    "properties": {"lp": {"type": "number", "exclusiveMinimum": 0}}},
 }
-SCHEMA = {
-    "type": "object", "additionalProperties": False, "required": ["problem", "instance"],
-    "properties": {
-        "problem": {"const": NAME}, "description": {"type": "string"},
-        "defaults": {"type": "object", "additionalProperties": False,
-                     "properties": {k: v for k, v in INSTANCE_PROPERTIES.items() if k != "name"}},
-        "instance": {"type": "array", "minItems": 1,
-                     "items": {"type": "object", "additionalProperties": False, "required": ["name"],
-                               "properties": INSTANCE_PROPERTIES}},
-    },
-}
+SCHEMA = file_schema(NAME, INSTANCE_PROPERTIES)
 
 
 def _axis_values(spec, source, where) -> np.ndarray:
@@ -71,14 +61,8 @@ def _axis_values(spec, source, where) -> np.ndarray:
 
 
 def expand(doc: dict, source: str) -> list[Instance]:
-    defaults = doc.get("defaults", {})
-    out = []
-    for index, raw in enumerate(doc["instance"]):
-        where = ["instance", index]
-        inst = {**defaults, **raw}
-        for key in ("grid", "tolerances"):
-            if key not in inst:
-                raise InputError(f"{source}: {key_path(where + [key])}: required key is missing")
+    out: list[Instance] = []
+    for where, raw, inst in merged_instances(doc, source, ("grid", "tolerances")):
         for table in ("grid", "closed_form_grid"):
             if table in inst:
                 for axis in ("x", "y"):

@@ -32,7 +32,7 @@ import numpy as np
 from problems import friction
 from problems.errors import InputError
 from problems.formulation import PointToPoint, SampledTrajectory, Verification
-from problems.instances import Instance, key_path
+from problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "impulse_scheduling"
 MOTION_KIND = "point-to-point"
@@ -64,17 +64,7 @@ INSTANCE_PROPERTIES = {
                                    "friction_spread": {"type": "number", "minimum": 0, "exclusiveMaximum": 1},
                                    "step_range": {"type": "array", "items": _number, "minItems": 2, "maxItems": 2}}},
 }
-SCHEMA = {
-    "type": "object", "additionalProperties": False, "required": ["problem", "instance"],
-    "properties": {
-        "problem": {"const": NAME}, "description": {"type": "string"},
-        "defaults": {"type": "object", "additionalProperties": False,
-                     "properties": {k: v for k, v in INSTANCE_PROPERTIES.items() if k != "name"}},
-        "instance": {"type": "array", "minItems": 1,
-                     "items": {"type": "object", "additionalProperties": False, "required": ["name"],
-                               "properties": INSTANCE_PROPERTIES}},
-    },
-}
+SCHEMA = file_schema(NAME, INSTANCE_PROPERTIES)
 PLANT_KEYS = ("F_s", "F_C", "sigma_0", "sigma_1", "F_v", "v_s", "v_d")
 
 
@@ -89,14 +79,8 @@ def _whole_multiple(value: float, unit: float) -> bool:
 
 
 def expand(doc: dict, source: str) -> list[Instance]:
-    defaults = doc.get("defaults", {})
-    out = []
-    for index, raw in enumerate(doc["instance"]):
-        where = ["instance", index]
-        inst = {**defaults, **raw}
-        for key in ("plant", "controller", "horizon_s"):
-            if key not in inst:
-                raise _fail(source, where + [key], "required key is missing (not in the instance nor in [defaults])")
+    out: list[Instance] = []
+    for where, raw, inst in merged_instances(doc, source, ("plant", "controller", "horizon_s")):
         try:
             plant = friction.LuGreParams(**{k: float(v) for k, v in inst["plant"].items()})
         except ValueError as err:

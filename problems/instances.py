@@ -117,6 +117,40 @@ def validate(doc: dict, schema: dict, path: Path | str) -> None:
         raise InputError(schema_error_line(path, error))
 
 
+def file_schema(problem: str, instance_properties: dict, **tables: dict) -> dict:
+    """The schema of an instance file: ``problem``, ``description``, the problem's own
+    top-level tables (required), ``[defaults]`` (any instance key but ``name``) and
+    ``[[instance]]`` tables."""
+    return {
+        "type": "object",
+        "additionalProperties": False,
+        "required": ["problem", *tables, "instance"],
+        "properties": {
+            "problem": {"const": problem},
+            "description": {"type": "string"},
+            **tables,
+            "defaults": {"type": "object", "additionalProperties": False,
+                         "properties": {k: v for k, v in instance_properties.items() if k != "name"}},
+            "instance": {"type": "array", "minItems": 1,
+                         "items": {"type": "object", "additionalProperties": False, "required": ["name"],
+                                   "properties": instance_properties}},
+        },
+    }
+
+
+def merged_instances(doc: dict, source: str, required: Iterable[str]):
+    """Per ``[[instance]]``: (key path, its own table, the table merged over ``[defaults]``),
+    once every required key is present in one or the other."""
+    defaults = doc.get("defaults", {})
+    for index, raw in enumerate(doc["instance"]):
+        where = ["instance", index]
+        inst = {**defaults, **raw}
+        for key in required:
+            if key not in inst:
+                raise InputError(f"{source}: {key_path(where + [key])}: required key is missing (not in the instance nor in [defaults])")
+        yield where, raw, inst
+
+
 def load_instance_file(path: str | Path) -> list[Instance]:
     """Read, validate and expand one instance file."""
     from problems import get_problem, problem_names

@@ -31,7 +31,7 @@ import numpy as np
 from problems import accommodation as model
 from problems.errors import InputError
 from problems.formulation import QP, PathMotion, SampledTrajectory, Verification
-from problems.instances import Instance, key_path
+from problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "inverse_accommodation"
 MOTION_KIND = "path"
@@ -65,20 +65,7 @@ INSTANCE_PROPERTIES = {
     "tolerances": {"type": "object", "additionalProperties": False, "required": ["kkt", "bounds"],
                    "properties": {"kkt": _positive, "bounds": _positive}},
 }
-SCHEMA = {
-    "type": "object",
-    "additionalProperties": False,
-    "required": ["problem", "instance"],
-    "properties": {
-        "problem": {"const": NAME},
-        "description": {"type": "string"},
-        "defaults": {"type": "object", "additionalProperties": False,
-                     "properties": {k: v for k, v in INSTANCE_PROPERTIES.items() if k != "name"}},
-        "instance": {"type": "array", "minItems": 1,
-                     "items": {"type": "object", "additionalProperties": False, "required": ["name"],
-                               "properties": INSTANCE_PROPERTIES}},
-    },
-}
+SCHEMA = file_schema(NAME, INSTANCE_PROPERTIES)
 
 
 # -- instances -----------------------------------------------------------------------------------
@@ -118,14 +105,8 @@ def _checked_matrix(value, n: int, source: str, where: list, name: str) -> np.nd
 
 
 def expand(doc: dict, source: str) -> list[Instance]:
-    defaults = doc.get("defaults", {})
-    out = []
-    for index, raw in enumerate(doc["instance"]):
-        where = ["instance", index]
-        inst = {**defaults, **raw}
-        for key in ("wrist", "tolerances"):
-            if key not in inst:
-                raise _fail(source, where + [key], "required key is missing (not in the instance nor in [defaults])")
+    out: list[Instance] = []
+    for where, raw, inst in merged_instances(doc, source, ("wrist", "tolerances")):
         wrist = inst["wrist"]
         n = WRISTS[wrist]
         if wrist != "stewart" and "point" not in inst:

@@ -34,7 +34,7 @@ from problems.cable_robot import CableRobot
 from problems.errors import InputError
 from problems.formulation import (NLP, NLPData, NLPSequence, PathMotion, SampledTrajectory,
                                   SequenceData, Verification)
-from problems.instances import Instance, key_path
+from problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "slider_planning"
 MOTION_KIND = "path"
@@ -81,21 +81,7 @@ INSTANCE_PROPERTIES = {
     "sample_rate_hz": _positive,
     "tolerances": TOLERANCE_SCHEMA,
 }
-SCHEMA = {
-    "type": "object",
-    "additionalProperties": False,
-    "required": ["problem", "robot", "instance"],
-    "properties": {
-        "problem": {"const": NAME},
-        "description": {"type": "string"},
-        "robot": single.ROBOT_SCHEMA,
-        "defaults": {"type": "object", "additionalProperties": False,
-                     "properties": {k: v for k, v in INSTANCE_PROPERTIES.items() if k != "name"}},
-        "instance": {"type": "array", "minItems": 1,
-                     "items": {"type": "object", "additionalProperties": False, "required": ["name"],
-                               "properties": INSTANCE_PROPERTIES}},
-    },
-}
+SCHEMA = file_schema(NAME, INSTANCE_PROPERTIES, robot=single.ROBOT_SCHEMA)
 REQUIRED = ("path", "point_count", "duration_s", "objective", "redundancy", "limits",
             "initial_sliders_mm", "sample_rate_hz", "tolerances")
 
@@ -143,14 +129,8 @@ def expand(doc: dict, source: str) -> list[Instance]:
     lo, hi = robot_cfg["slider_range_mm"]
     if not lo < hi:
         raise _fail(source, ["robot", "slider_range_mm"], f"expected [min, max] with min < max, got [{lo}, {hi}] (reversed range)")
-    defaults = doc.get("defaults", {})
-    out = []
-    for index, raw in enumerate(doc["instance"]):
-        where = ["instance", index]
-        inst = {**defaults, **raw}
-        for key in REQUIRED:
-            if key not in inst:
-                raise _fail(source, where + [key], "required key is missing (not in the instance nor in [defaults])")
+    out: list[Instance] = []
+    for where, raw, inst in merged_instances(doc, source, REQUIRED):
         path = inst["path"]
         if path["shape"] == "line" and np.allclose(path["start_mm"], path["end_mm"]):
             raise _fail(source, where + ["path"], "expected a line with distinct start_mm and end_mm")

@@ -24,16 +24,14 @@ built solver serves every point of a grid.
 
 from __future__ import annotations
 
-import itertools
 import math
-from typing import Any
 
 import numpy as np
 
 from problems.cable_robot import CableRobot, cable_state, stiffness_entries
 from problems.errors import InputError
 from problems.formulation import NLP, NLPData, PointToPoint, SampledTrajectory, Verification
-from problems.instances import Instance, key_path
+from problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "stiffness_shaping"
 MOTION_KIND = "point-to-point"
@@ -99,21 +97,7 @@ INSTANCE_PROPERTIES = {
     "tolerances": TOLERANCE_SCHEMA,
     "motion": MOTION_SCHEMA,
 }
-SCHEMA = {
-    "type": "object",
-    "additionalProperties": False,
-    "required": ["problem", "robot", "instance"],
-    "properties": {
-        "problem": {"const": NAME},
-        "description": {"type": "string"},
-        "robot": ROBOT_SCHEMA,
-        "defaults": {"type": "object", "additionalProperties": False,
-                     "properties": {k: v for k, v in INSTANCE_PROPERTIES.items() if k != "name"}},
-        "instance": {"type": "array", "minItems": 1,
-                     "items": {"type": "object", "additionalProperties": False,
-                               "required": ["name"], "properties": INSTANCE_PROPERTIES}},
-    },
-}
+SCHEMA = file_schema(NAME, INSTANCE_PROPERTIES, robot=ROBOT_SCHEMA)
 REQUIRED_AFTER_DEFAULTS = ("objective", "redundancy", "initial_sliders_mm", "tolerances", "motion")
 
 
@@ -173,14 +157,8 @@ def expand(doc: dict, source: str) -> list[Instance]:
     lo, hi = robot_cfg["slider_range_mm"]
     if not lo < hi:
         raise _fail(source, ["robot", "slider_range_mm"], f"expected [min, max] with min < max, got [{lo}, {hi}] (reversed range)")
-    defaults = doc.get("defaults", {})
     out: list[Instance] = []
-    for index, raw in enumerate(doc["instance"]):
-        where = ["instance", index]
-        inst = {**defaults, **raw}
-        for key in REQUIRED_AFTER_DEFAULTS:
-            if key not in inst:
-                raise _fail(source, where + [key], "required key is missing (not in the instance nor in [defaults])")
+    for where, raw, inst in merged_instances(doc, source, REQUIRED_AFTER_DEFAULTS):
         if ("point_mm" in inst) == ("grid_mm" in inst):
             raise _fail(source, where, "expected exactly one of 'point_mm' or 'grid_mm'")
         objective = inst["objective"]

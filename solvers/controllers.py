@@ -26,7 +26,6 @@ re-simulates itself.
 from __future__ import annotations
 
 import itertools
-import math
 
 import numpy as np
 
@@ -176,7 +175,6 @@ class MILPSchedule:
             if result.x is None:
                 raise RuntimeError(f"HiGHS MIP failed: {result.message}")
             return result.x
-        import casadi as ca
 
         solver = self._casadi(A.shape, n)
         sol = solver(g=c, a=A, lba=lb, uba=np.where(np.isinf(ub), 1e20, ub), lbx=bounds_lo,
