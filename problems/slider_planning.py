@@ -126,24 +126,17 @@ def _fail(source: str, where: list, expected: str) -> InputError:
 
 def expand(doc: dict, source: str) -> list[Instance]:
     robot_cfg = doc["robot"]
-    lo, hi = robot_cfg["slider_range_mm"]
-    if not lo < hi:
-        raise _fail(source, ["robot", "slider_range_mm"], f"expected [min, max] with min < max, got [{lo}, {hi}] (reversed range)")
+    single.check_robot(doc, source)
     out: list[Instance] = []
     for where, raw, inst in merged_instances(doc, source, REQUIRED):
         path = inst["path"]
         if path["shape"] == "line" and np.allclose(path["start_mm"], path["end_mm"]):
             raise _fail(source, where + ["path"], "expected a line with distinct start_mm and end_mm")
-        for row, pair in enumerate(inst["initial_sliders_mm"]):
-            for col, value in enumerate(pair):
-                if not lo <= value <= hi:
-                    raise _fail(source, where + ["initial_sliders_mm", row, col], f"expected a slider position in [{lo}, {hi}] mm, got {value}")
+        single.check_common(robot_cfg, inst, source, where)
         points, _, _ = path_points(path, inst["point_count"])
         for k, point in enumerate(points):
-            if not _inside(robot_cfg, point):
+            if not single.inside_triangle(robot_cfg, point):
                 raise _fail(source, where + ["path"], f"the path leaves the workspace: point {k} at ({point[0]:.4g}, {point[1]:.4g}) mm is outside the track triangle")
-        if inst.get("extension_margin_mm", 1.0) >= robot_cfg["max_extension_mm"]:
-            raise _fail(source, where + ["extension_margin_mm"], "expected a margin below robot.max_extension_mm")
         data = {
             "robot": robot_cfg,
             "path": path,
@@ -163,12 +156,6 @@ def expand(doc: dict, source: str) -> list[Instance]:
         }
         out.append(Instance(NAME, raw["name"], data, source))
     return out
-
-
-def _inside(robot_cfg: dict, point) -> bool:
-    x, y = point
-    return all(x * math.cos(math.radians(a)) + y * math.sin(math.radians(a)) < robot_cfg["side_distance_mm"]
-               for a in (270.0, 30.0, 150.0))
 
 
 # -- formulations -------------------------------------------------------------------------------

@@ -151,12 +151,38 @@ def _grid_points(grid: dict, source: str, where: list) -> list[tuple[float, floa
     return [(float(x), float(y)) for y in axes[1] for x in axes[0]]
 
 
+def check_robot(doc: dict, source: str) -> tuple[float, float]:
+    """The ``[robot]`` table's slider range, refused when reversed."""
+    lo, hi = doc["robot"]["slider_range_mm"]
+    if not lo < hi:
+        raise _fail(source, ["robot", "slider_range_mm"], f"expected [min, max] with min < max, got [{lo}, {hi}] (reversed range)")
+    return lo, hi
+
+
+def check_common(robot_cfg: dict, inst: dict, source: str, where: list) -> None:
+    """Rules shared by the cable-robot instance files: initial sliders in range, margin
+    below the extension limit."""
+    lo, hi = robot_cfg["slider_range_mm"]
+    for row, pair in enumerate(inst["initial_sliders_mm"]):
+        for col, value in enumerate(pair):
+            if not lo <= value <= hi:
+                raise _fail(source, where + ["initial_sliders_mm", row, col], f"expected a slider position in [{lo}, {hi}] mm, got {value}")
+    if inst.get("extension_margin_mm", 1.0) >= robot_cfg["max_extension_mm"]:
+        raise _fail(source, where + ["extension_margin_mm"], "expected a margin below robot.max_extension_mm")
+
+
+def inside_triangle(robot_cfg: dict, point) -> bool:
+    """Strictly inside the track triangle: closer than the inradius to every side
+    (outward normals at 270, 30 and 150 degrees)."""
+    x, y = point
+    return all(x * math.cos(math.radians(a)) + y * math.sin(math.radians(a)) < robot_cfg["side_distance_mm"]
+               for a in (270.0, 30.0, 150.0))
+
+
 def expand(doc: dict, source: str) -> list[Instance]:
     """Merge defaults into each ``[[instance]]``, expand grids, check semantic rules."""
     robot_cfg = doc["robot"]
-    lo, hi = robot_cfg["slider_range_mm"]
-    if not lo < hi:
-        raise _fail(source, ["robot", "slider_range_mm"], f"expected [min, max] with min < max, got [{lo}, {hi}] (reversed range)")
+    check_robot(doc, source)
     out: list[Instance] = []
     for where, raw, inst in merged_instances(doc, source, REQUIRED_AFTER_DEFAULTS):
         if ("point_mm" in inst) == ("grid_mm" in inst):
@@ -169,12 +195,7 @@ def expand(doc: dict, source: str) -> list[Instance]:
         for f in formulations:
             if f not in allowed:
                 raise _fail(source, where + ["formulations"], f"expected formulations of {objective!r} among {list(allowed)}, got {f!r}")
-        for row, (l1, l2) in enumerate(inst["initial_sliders_mm"]):
-            for col, value in enumerate((l1, l2)):
-                if not lo <= value <= hi:
-                    raise _fail(source, where + ["initial_sliders_mm", row, col], f"expected a slider position in [{lo}, {hi}] mm, got {value}")
-        if inst.get("extension_margin_mm", 1.0) >= robot_cfg["max_extension_mm"]:
-            raise _fail(source, where + ["extension_margin_mm"], "expected a margin below robot.max_extension_mm")
+        check_common(robot_cfg, inst, source, where)
         base = {
             "robot": robot_cfg,
             "objective": objective,
@@ -193,20 +214,11 @@ def expand(doc: dict, source: str) -> list[Instance]:
         else:
             points = [(f"x={x:g},y={y:g}", (x, y)) for x, y in _grid_points(inst["grid_mm"], source, where)]
         for suffix, (x, y) in points:
-            _check_point_inside(robot_cfg, (x, y), source, where)
+            if not inside_triangle(robot_cfg, (x, y)):
+                raise _fail(source, where, f"point ({x:g}, {y:g}) mm is outside the track triangle")
             name = raw["name"] if suffix is None else f"{raw['name']}/{suffix}"
             out.append(Instance(NAME, name, {**base, "point_mm": [float(x), float(y)]}, source))
     return out
-
-
-def _check_point_inside(robot_cfg: dict, point, source: str, where: list) -> None:
-    inradius = robot_cfg["side_distance_mm"]
-    x, y = point
-    # inside the triangle: distance to every side (outward normals at 270, 30, 150 deg) < inradius
-    for angle in (270.0, 30.0, 150.0):
-        a = math.radians(angle)
-        if x * math.cos(a) + y * math.sin(a) >= inradius:
-            raise _fail(source, where, f"point ({x:g}, {y:g}) mm is outside the track triangle")
 
 
 # -- formulation ----------------------------------------------------------------------------
