@@ -49,6 +49,17 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, help=f"run directory (default {DEFAULT_RESULTS}/<run_id>)")
     run.add_argument("--resume", type=Path, metavar="DIR", help="finish the run in DIR: run only its missing cases")
 
+    compare = sub.add_parser("compare", help="compare two stored runs; exit 1 on a regression")
+    compare.add_argument("base", type=Path)
+    compare.add_argument("new", type=Path)
+    compare.add_argument("--factor", type=float, default=1.25, help="solve-time ratio that counts as slower (default 1.25)")
+    compare.add_argument("--alpha", type=float, default=0.05, help="rank-test level with 3+ repeats (default 0.05)")
+    compare.add_argument("--min-time", type=float, default=1e-3, help="medians below this many seconds are not timed (default 0.001)")
+    compare.add_argument("--objective-rtol", type=float, default=1e-6, help="relative objective tolerance (default 1e-6)")
+    compare.add_argument("--fail-on", default="time,success,objective,status,missing",
+                         help="checks that fail the run (comma list of time, success, objective, status, missing)")
+    compare.add_argument("--out", type=Path, help="also write the Markdown report to this file")
+
     report = sub.add_parser("report", help="Markdown summary of a stored run")
     report.add_argument("run_dir", type=Path)
     report.add_argument("--out", type=Path, help="directory for report.md (default: the run directory)")
@@ -167,6 +178,29 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from benchmarks.compare import CHECKS, Thresholds, compare, render
+
+    fail_on = tuple(n.strip() for n in args.fail_on.split(",") if n.strip())
+    for name in fail_on:
+        if name not in CHECKS:
+            raise InputError(f"--fail-on: unknown check {name!r} (expected some of: {', '.join(CHECKS)})")
+    if not args.factor > 1:
+        raise InputError(f"--factor: expected a ratio above 1, got {args.factor}")
+    if not 0 < args.alpha < 1:
+        raise InputError(f"--alpha: expected a level in (0, 1), got {args.alpha}")
+    if args.min_time < 0 or args.objective_rtol < 0:
+        raise InputError("--min-time, --objective-rtol: expected non-negative numbers")
+    thresholds = Thresholds(factor=args.factor, alpha=args.alpha, min_time_s=args.min_time,
+                            objective_rtol=args.objective_rtol, fail_on=fail_on)
+    result = compare(args.base, args.new, thresholds)
+    text = render(result, args.base, args.new, thresholds)
+    if args.out:
+        args.out.write_text(text)
+    print(text, end="")
+    return 1 if any(not r.get("ignored") for r in result.regressions) else 0
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     from benchmarks.report import write_report
 
@@ -184,6 +218,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_list()
         if args.command == "run":
             return cmd_run(args, argv)
+        if args.command == "compare":
+            return cmd_compare(args)
         return cmd_report(args)
     except InputError as err:
         print(f"ocsuite: error: {err}", file=sys.stderr)

@@ -1,0 +1,125 @@
+"""Compare two stored runs case by case (in the spirit of asv's ``compare``).
+
+Cases are matched on (problem, instance, formulation, backend, settings, smoother); the
+repeats of a case are its samples. A case regresses when:
+
+- ``time``: its median solve time grew by more than ``factor`` (default 1.25) and, with
+  at least 3 repeats on each side, a one-sided Mann-Whitney rank test says so at
+  ``alpha`` (default 0.05); cases whose medians are both below ``min_time_s`` (default
+  1 ms) are not timed, as their differences are noise on these machines;
+- ``success``: it succeeded in the base run and not in the new one;
+- ``objective``: among rows that succeeded in both, the new objective is worse (in the
+  problem's sense) than the base one by more than ``objective_rtol`` (relative, with
+  an absolute floor of the same size);
+- ``status``: its set of statuses changed to include one the base run did not have;
+- ``missing``: it is in the base run and not in the new one.
+
+Gained successes, speed-ups and new cases are reported but never fail.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from benchmarks.store import load_results
+
+KEY = ["problem", "instance", "formulation", "backend", "settings", "smoother"]
+CHECKS = ("time", "success", "objective", "status", "missing")
+
+
+@dataclass
+class Thresholds:
+    factor: float = 1.25
+    alpha: float = 0.05
+    min_time_s: float = 1e-3
+    objective_rtol: float = 1e-6
+    fail_on: tuple[str, ...] = CHECKS
+
+
+@dataclass
+class Comparison:
+    regressions: list[dict] = field(default_factory=list)
+    improvements: list[dict] = field(default_factory=list)
+    new_cases: int = 0
+    matched: int = 0
+
+
+def _time_regression(base: pd.Series, new: pd.Series, t: Thresholds) -> tuple[bool, float, float | None]:
+    base, new = base.dropna(), new.dropna()
+    if base.empty or new.empty:
+        return False, float("nan"), None
+    ratio = float(new.median() / base.median()) if base.median() > 0 else float("inf")
+    if max(base.median(), new.median()) < t.min_time_s or ratio <= t.factor:
+        return False, ratio, None
+    if len(base) >= 3 and len(new) >= 3:
+        from scipy.stats import mannwhitneyu
+
+        p = float(mannwhitneyu(new, base, alternative="greater").pvalue)
+        return p <= t.alpha, ratio, p  # with 3 repeats a side the smallest p is exactly 0.05
+    return True, ratio, None
+
+
+def compare(base_dir: Path, new_dir: Path, t: Thresholds) -> Comparison:
+    base, _ = load_results(base_dir)
+    new, _ = load_results(new_dir)
+    out = Comparison()
+    base_groups = dict(tuple(base.groupby(KEY, sort=True)))
+    new_groups = dict(tuple(new.groupby(KEY, sort=True)))
+    out.new_cases = len(set(new_groups) - set(base_groups))
+    for key, b in sorted(base_groups.items()):
+        case = " | ".join(str(k) for k in key)
+        n = new_groups.get(key)
+        if n is None:
+            out.regressions.append({"case": case, "check": "missing", "detail": "not in the new run"})
+            continue
+        out.matched += 1
+        slower, ratio, p = _time_regression(b["solve_time_s"], n["solve_time_s"], t)
+        if slower:
+            detail = f"median solve time x{ratio:.2f} ({b['solve_time_s'].median():.3g} s -> {n['solve_time_s'].median():.3g} s)"
+            out.regressions.append({"case": case, "check": "time", "detail": detail + (f", rank test p = {p:.3g}" if p is not None else ", too few repeats for a rank test")})
+        elif np.isfinite(ratio) and ratio < 1.0 / t.factor and min(b["solve_time_s"].median(), n["solve_time_s"].median()) >= t.min_time_s:
+            out.improvements.append({"case": case, "check": "time", "detail": f"median solve time x{ratio:.2f}"})
+        if b["success"].any() and not n["success"].any():
+            out.regressions.append({"case": case, "check": "success", "detail": f"success lost (now {', '.join(sorted(set(n['status'])))})"})
+        elif n["success"].any() and not b["success"].any():
+            out.improvements.append({"case": case, "check": "success", "detail": "success gained"})
+        both_b, both_n = b[b["success"]]["objective"], n[n["success"]]["objective"]
+        if len(both_b) and len(both_n):
+            sense = b["objective_sense"].dropna().iloc[0] if b["objective_sense"].notna().any() else "min"
+            old, now = float(both_b.median()), float(both_n.median())
+            worse = (now - old) if sense == "min" else (old - now)
+            if worse > t.objective_rtol * max(1.0, abs(old)):
+                out.regressions.append({"case": case, "check": "objective",
+                                        "detail": f"objective {old:.6g} -> {now:.6g} ({sense})"})
+        new_statuses = set(n["status"]) - set(b["status"])
+        if new_statuses:
+            out.regressions.append({"case": case, "check": "status", "detail": f"new status {', '.join(sorted(new_statuses))}"})
+    out.regressions = [r for r in out.regressions if r["check"] in t.fail_on] + \
+        [dict(r, ignored=True) for r in out.regressions if r["check"] not in t.fail_on]
+    return out
+
+
+def render(result: Comparison, base_dir: Path, new_dir: Path, t: Thresholds) -> str:
+    failing = [r for r in result.regressions if not r.get("ignored")]
+    lines = [f"# Comparison: {base_dir} -> {new_dir}", "",
+             f"{result.matched} cases matched, {result.new_cases} new; thresholds: time x{t.factor:g} "
+             f"(rank test at {t.alpha:g} with 3+ repeats, medians under {t.min_time_s:g} s not timed), "
+             f"objective rtol {t.objective_rtol:g}; failing checks: {', '.join(t.fail_on)}.", "",
+             f"## Regressions ({len(failing)})", ""]
+    rows = result.regressions or []
+    if rows:
+        lines += ["| case | check | detail | fails the run |", "|---|---|---|---|"]
+        lines += [f"| {r['case']} | {r['check']} | {r['detail']} | {'no' if r.get('ignored') else 'yes'} |" for r in rows]
+    else:
+        lines.append("None.")
+    lines += ["", f"## Improvements ({len(result.improvements)})", ""]
+    if result.improvements:
+        lines += ["| case | check | detail |", "|---|---|---|"]
+        lines += [f"| {r['case']} | {r['check']} | {r['detail']} |" for r in result.improvements]
+    else:
+        lines.append("None.")
+    return "\n".join(lines) + "\n"
