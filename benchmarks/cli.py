@@ -48,6 +48,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--timeout", type=float, help="per-case time limit in seconds (overrides the suite)")
     run.add_argument("--out", type=Path, help=f"run directory (default {DEFAULT_RESULTS}/<run_id>)")
     run.add_argument("--resume", type=Path, metavar="DIR", help="finish the run in DIR: run only its missing cases")
+    run.add_argument("--shard", metavar="K/N", help="run only the K-th of N deterministic slices of the case matrix")
+
+    merge = sub.add_parser("merge", help="join the run directories of shards into one run directory")
+    merge.add_argument("out", type=Path, help="the merged run directory (must not exist)")
+    merge.add_argument("shards", type=Path, nargs="+", help="run directories of the shards")
 
     compare = sub.add_parser("compare", help="compare two stored runs; exit 1 on a regression")
     compare.add_argument("base", type=Path)
@@ -126,7 +131,8 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         given = [flag for flag, value in (("--suite", args.suite), ("--problem-file", args.problem_file), ("--out", args.out),
                                           ("--problem", args.problem), ("--instance", args.instance), ("--backend", args.backend),
                                           ("--settings", args.settings), ("--smoother", args.smoother),
-                                          ("--repeats", args.repeats), ("--timeout", args.timeout)) if value]
+                                          ("--repeats", args.repeats), ("--timeout", args.timeout),
+                                          ("--shard", args.shard)) if value]
         if given:
             raise InputError(f"--resume: expected no {given[0]} with it (the run directory fixes the cases)")
         store = RunStore.open(args.resume)
@@ -151,6 +157,12 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
             raise InputError("--suite: expected a suite name or a .toml path")
         plan = (plan_problem_files(args.problem_file, sel) if args.problem_file
                 else plan_suite(args.suite or DEFAULT_SUITE, sel))
+        shard = _shard(args.shard)
+        if shard is not None:
+            k, n = shard
+            plan.cases = [c for index, c in enumerate(plan.cases) if index % n == k - 1]
+            if not plan.cases:
+                raise InputError(f"--shard: slice {args.shard} of this matrix is empty")
         run_id = environment.new_run_id()
         workers = args.jobs
         for case in plan.cases:
@@ -159,6 +171,7 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         info = environment.describe(run_id, ["ocsuite", *argv], plan.suite, plan.fingerprint(), "local", workers)
         info["threads"] = threads
         info["plugins"] = solvers.plugins()
+        info["shard"] = args.shard
         store = RunStore.create(args.out or DEFAULT_RESULTS / run_id, plan.cases, info)
         cases = plan.cases
 
@@ -175,6 +188,28 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     report = write_report(store.dir)
     counts = ", ".join(f"{k} {v}" for k, v in sorted(stats.statuses.items())) or "nothing left to run"
     print(f"{store.dir}: {stats.cases} cases ({counts}); report {report}")
+    return 0
+
+
+def _shard(value: str | None) -> tuple[int, int] | None:
+    if value is None:
+        return None
+    try:
+        k, n = (int(part) for part in value.split("/"))
+    except ValueError:
+        raise InputError(f"--shard: expected K/N with whole numbers, got {value!r}") from None
+    if not 1 <= k <= n:
+        raise InputError(f"--shard: expected 1 <= K <= N, got {value!r}")
+    return k, n
+
+
+def cmd_merge(args: argparse.Namespace) -> int:
+    from benchmarks.report import write_report
+    from benchmarks.store import merge_runs
+
+    store = merge_runs(args.out, args.shards)
+    report = write_report(store.dir)
+    print(f"{store.dir}: {len(store.done_case_ids())} cases from {len(args.shards)} shards; report {report}")
     return 0
 
 
@@ -220,6 +255,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_run(args, argv)
         if args.command == "compare":
             return cmd_compare(args)
+        if args.command == "merge":
+            return cmd_merge(args)
         return cmd_report(args)
     except InputError as err:
         print(f"ocsuite: error: {err}", file=sys.stderr)

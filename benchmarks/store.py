@@ -194,3 +194,34 @@ def load_results(directory: Path) -> tuple[pd.DataFrame, dict]:
     if not rows:
         raise InputError(f"{directory}: the run has no finished case yet")
     return rows_to_frame(rows), store.run_info()
+
+
+def merge_runs(out: Path, shards: list[Path]) -> RunStore:
+    """One run directory from the run directories of the shards of one matrix: their
+    suite hashes must agree and no case may appear twice. Arrays stored beside rows are
+    copied; ``run.json`` is the first shard's, with every shard's run id and command."""
+    import shutil
+
+    stores = [RunStore.open(Path(s)) for s in shards]
+    infos = [s.run_info() for s in stores]
+    hashes = {info.get("suite_hash") for info in infos}
+    if len(hashes) != 1:
+        raise InputError(f"{shards[0]}: the shards come from different suite files (suite_hash differs)")
+    cases, rows, seen = [], [], set()
+    for path, store in zip(shards, stores):
+        for case in store.cases():
+            if case["case_id"] in seen:
+                raise InputError(f"{path}: case {case['case_id']!r} is also in another shard; expected disjoint shards")
+            seen.add(case["case_id"])
+            cases.append(case)
+        rows += store._rows
+    info = dict(infos[0])
+    info["merged_from"] = [{"run_id": i.get("run_id"), "shard": i.get("shard"), "command": i.get("command")} for i in infos]
+    merged = RunStore.create(Path(out), cases, info)
+    for path, store in zip(shards, stores):
+        if (store.dir / "artifacts").is_dir():
+            shutil.copytree(store.dir / "artifacts", merged.dir / "artifacts", dirs_exist_ok=True)
+    for row in rows:
+        merged.append(row)
+    merged.close()
+    return merged

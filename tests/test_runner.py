@@ -111,3 +111,26 @@ def test_run_json_records_the_environment(tmp_path):
     assert frame["build_time_s"].iloc[0] > 0 and (frame["build_time_s"].iloc[1:] == 0).all()
     assert frame["backend_solve_time_s"].notna().all()
     assert (out / "run.log").read_text().count("optimal") == 3
+
+
+def test_shards_merge_into_the_unsharded_run(tmp_path):
+    args = ["run", "--problem-file", str(BUNDLED), "--instance", "grid-max-stiffness/x=0*",
+            "--backend", "casadi-sqpmethod,casadi-ipopt", "--smoother", "none"]
+    whole = run_cli(*args, "--out", str(tmp_path / "whole"))
+    first = run_cli(*args, "--shard", "1/2", "--out", str(tmp_path / "s1"))
+    second = run_cli(*args, "--shard", "2/2", "--out", str(tmp_path / "s2"))
+    assert whole.returncode == first.returncode == second.returncode == 0, first.stderr
+    merged = run_cli("merge", str(tmp_path / "merged"), str(tmp_path / "s1"), str(tmp_path / "s2"))
+    assert merged.returncode == 0, merged.stderr
+    a = pd.read_parquet(tmp_path / "whole" / "results.parquet").set_index("case_id")
+    b = pd.read_parquet(tmp_path / "merged" / "results.parquet").set_index("case_id")
+    s1 = set(pd.read_parquet(tmp_path / "s1" / "results.parquet")["case_id"])
+    s2 = set(pd.read_parquet(tmp_path / "s2" / "results.parquet")["case_id"])
+    assert s1 and s2 and not s1 & s2
+    assert sorted(a.index) == sorted(b.index)
+    assert (a.loc[b.index, "status"] == b["status"]).all()
+    assert (a.loc[b.index, "objective"] - b["objective"]).abs().max() < 1e-9
+    again = run_cli("merge", str(tmp_path / "twice"), str(tmp_path / "s1"), str(tmp_path / "s1"))
+    assert again.returncode == 2 and "also in another shard" in again.stderr
+    bad = run_cli(*args, "--shard", "3/2", "--out", str(tmp_path / "bad"))
+    assert bad.returncode == 2 and "--shard" in bad.stderr
