@@ -297,3 +297,28 @@ def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> lis
 
 
 FIGURES["impulse_scheduling"] = impulse_scheduling
+
+
+def performance_profile(frame: pd.DataFrame, problem: str, out_dir: Path) -> tuple[str, Path] | None:
+    """Dolan-More performance profile of one problem's backends."""
+    from benchmarks.aggregates import performance_profiles
+
+    taus = np.logspace(0, 3, 200)
+    profiles = performance_profiles(frame[frame.problem == problem], taus)
+    if len(profiles) < 2:
+        return None
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    for backend, share in profiles.items():
+        ax.step(taus, share, where="post", label=backend, lw=1)
+    ax.set_xscale("log")
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel("tau (solve time over the fastest backend's, per case)")
+    ax.set_ylabel("share of cases solved")
+    ax.set_title(f"{problem}: performance profile", fontsize=9)
+    ax.legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    path = Path(out_dir) / f"{problem}_profile.png"
+    fig.savefig(path, dpi=90, metadata={"Software": None})
+    plt.close(fig)
+    return (f"{problem}: performance profile (Dolan-More)", path)

@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from benchmarks.figures import FIGURES
+from benchmarks.aggregates import aggregate_table
+from benchmarks.figures import FIGURES, performance_profile
 from benchmarks.store import load_results
 from problems.errors import InputError
 from solvers.base import STATUSES
@@ -49,6 +50,15 @@ def backend_table(frame: pd.DataFrame) -> str:
             failure_text,
         ])
     return _table(["backend", "settings", "cases", "success", "median solve (ms)", "min solve (ms)", "failures by status"], rows)
+
+
+def aggregates_markdown(frame: pd.DataFrame) -> str:
+    table = aggregate_table(frame)
+    rows = [[r.settings, r.backend, str(r.rows), f"{100 * r.success_rate:.1f}%", f"{100 * r.false_success_rate:.1f}%",
+             _fmt(r.shifted_geomean_s * 1e3), f"{r.relative_to_best:.2f}"] for r in table.itertuples()]
+    return ("Shifted geometric mean of solve time (shift 1 ms; a failure costs its time limit), and its ratio "
+            "to the best backend of the same settings.\n\n"
+            + _table(["settings", "backend", "rows", "success", "false success", "shifted geomean (ms)", "x best"], rows))
 
 
 def instance_table(frame: pd.DataFrame) -> str:
@@ -190,6 +200,7 @@ def render(frame: pd.DataFrame, info: dict, figures: dict | None = None) -> str:
                  "Times are the solve alone (build apart), medians over rows.")
     for problem, group in frame.groupby("problem", sort=True):
         parts += ["", f"## {problem}", "", "### Backends", "", backend_table(group), "",
+                  "### Aggregates", "", aggregates_markdown(group), "",
                   "### Instances", "", instance_table(group)]
         if problem in PROBLEM_TABLES:
             title, table = PROBLEM_TABLES[problem]
@@ -208,6 +219,10 @@ def write_report(run_dir: Path, out: Path | None = None) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     figures = {problem: draw(frame, Path(run_dir), out_dir)
                for problem, draw in FIGURES.items() if problem in set(frame["problem"])}
+    for problem in sorted(set(frame["problem"])):
+        profile = performance_profile(frame, problem, out_dir)
+        if profile is not None:
+            figures.setdefault(problem, []).append(profile)
     path = out_dir / "report.md"
     path.write_text(render(frame, info, figures))
     return path

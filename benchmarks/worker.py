@@ -24,7 +24,7 @@ CORE_COLUMNS = (
     "primal_residual", "iterations", "build_time_s", "solve_time_s", "smooth_time_s",
     "wall_time_s", "backend_status", "message",
 )
-EXTRA_COLUMNS = ("case_id", "objective_sense", "backend_solve_time_s", "executor", "workers")
+EXTRA_COLUMNS = ("case_id", "objective_sense", "backend_solve_time_s", "timeout_s", "executor", "workers")
 SUCCESS_STATUSES = ("optimal", "feasible")
 ARTIFACTS_KEY = "_artifacts"  # arrays travel with the row to the store, never into the table
 
@@ -33,7 +33,7 @@ def base_row(case: dict) -> dict:
     """A row with the case's identity filled in and every result column empty."""
     row = {c: None for c in CORE_COLUMNS + EXTRA_COLUMNS}
     for key in ("run_id", "suite", "problem", "formulation", "backend", "settings",
-                "smoother", "repeat", "seed", "case_id", "executor", "workers"):
+                "smoother", "repeat", "seed", "case_id", "timeout_s", "executor", "workers"):
         row[key] = case.get(key)
     row["instance"] = case["instance"]["name"]
     row.update(verified=False, success=False, build_time_s=0.0, solve_time_s=math.nan,

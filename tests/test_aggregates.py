@@ -1,0 +1,41 @@
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from benchmarks.aggregates import aggregate_table, performance_profiles, shifted_geometric_mean
+
+
+def frame():
+    rows = []
+    for inst, (ta, tb) in enumerate([(0.001, 0.002), (0.004, 0.002), (0.001, None)]):
+        rows.append(dict(problem="p", instance=f"i{inst}", formulation="f", smoother="none", repeat=0, settings="default",
+                         backend="a", status="optimal", verified=True, success=True, solve_time_s=ta, timeout_s=10.0))
+        ok = tb is not None
+        rows.append(dict(problem="p", instance=f"i{inst}", formulation="f", smoother="none", repeat=0, settings="default",
+                         backend="b", status="optimal", verified=ok, success=ok, solve_time_s=tb if ok else 0.0005,
+                         timeout_s=10.0))
+    return pd.DataFrame(rows)
+
+
+def test_shifted_geometric_mean():
+    assert shifted_geometric_mean([0.002, 0.002], shift=0.001) == pytest.approx(0.002)
+    # exp(mean(log(t + s))) - s, computed by hand for 1 ms and 9 ms with a 1 ms shift
+    assert shifted_geometric_mean([0.001, 0.009], shift=0.001) == pytest.approx(math.sqrt(0.002 * 0.010) - 0.001)
+
+
+def test_aggregates_count_false_successes_and_charge_failures():
+    table = aggregate_table(frame()).set_index("backend")
+    assert table.loc["b", "false_success_rate"] == pytest.approx(1 / 3)
+    assert table.loc["a", "false_success_rate"] == 0.0
+    # b's failure is charged the 10 s limit, so a is the best and b is far behind
+    assert table.loc["a", "relative_to_best"] == 1.0
+    assert table.loc["b", "shifted_geomean_s"] == pytest.approx((0.003 * 0.003 * 10.001) ** (1 / 3) - 0.001)
+
+
+def test_performance_profiles():
+    taus = np.array([1.0, 2.0, 100.0])
+    profiles = performance_profiles(frame(), taus)
+    assert profiles["a"].tolist() == pytest.approx([2 / 3, 1.0, 1.0])
+    assert profiles["b"].tolist() == pytest.approx([1 / 3, 2 / 3, 2 / 3])  # the failure never counts
