@@ -23,6 +23,13 @@ def _pyplot():
     return plt
 
 
+def _save(plt, fig, path: Path) -> None:
+    """Lay out, write without the (version-dependent) Software stamp, close."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=90, metadata={"Software": None})
+    plt.close(fig)
+
+
 def _load(run_dir: Path, row) -> dict | None:
     if not isinstance(row.get("artifact"), str):
         return None
@@ -79,10 +86,8 @@ def slider_planning(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> list[t
                 ax.set_ylabel("slider (mm)")
             np.atleast_1d(axes)[-1].set_xlabel("time (s)")
             np.atleast_1d(axes)[0].legend(ncol=6, fontsize=7, loc="upper right")
-            fig.tight_layout()
             path = Path(out_dir) / f"slider_planning_{safe_name(instance)}_sliders.png"
-            fig.savefig(path, dpi=90, metadata={"Software": None})
-            plt.close(fig)
+            _save(plt, fig, path)
             out.append((f"{instance}: slider trajectories", path))
 
         row = _pick(frame, instance, "rate-limited")
@@ -112,10 +117,8 @@ def _ellipses(plt, instance: str, row, arrays: dict, out_dir: Path) -> Path:
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_title(f"{instance}: rate-limited, {row.backend}", fontsize=9)
-    fig.tight_layout()
     path = Path(out_dir) / f"slider_planning_{safe_name(instance)}_ellipses.png"
-    fig.savefig(path, dpi=90, metadata={"Software": None})
-    plt.close(fig)
+    _save(plt, fig, path)
     return path
 
 
@@ -152,10 +155,8 @@ def accommodation_region(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> l
         ax.set_aspect("equal")
         ax.set_title(f"{instance}: centre-of-accommodation region (shaded: the eq. 19 family)", fontsize=8)
         ax.legend(fontsize=7, loc="lower right")
-        fig.tight_layout()
         path = Path(out_dir) / f"accommodation_region_{safe_name(instance)}.png"
-        fig.savefig(path, dpi=90, metadata={"Software": None})
-        plt.close(fig)
+        _save(plt, fig, path)
         out.append((f"{instance}: centre-of-accommodation region (Fig. 10)", path))
     return out
 
@@ -181,10 +182,8 @@ def inverse_accommodation(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> 
     for ax in axes:
         ax.axhline(np.sqrt(2.0), color="0.5", ls="--", lw=1)
         ax.set_ylabel("task-space quadrilateral area")
-    fig.tight_layout()
     path = Path(out_dir) / "inverse_accommodation_quadrilaterals.png"
-    fig.savefig(path, dpi=90, metadata={"Software": None})
-    plt.close(fig)
+    _save(plt, fig, path)
     out.append(("task-space quadrilateral area against configuration (joint space: sqrt 2, dashed)", path))
 
     frame = frame[frame.problem == "inverse_accommodation"]
@@ -204,10 +203,8 @@ def inverse_accommodation(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> 
         ax.set_xlabel("time (s)")
         ax.set_ylabel("basis coefficient")
         ax.set_title(f"{instance}: damper schedule (dots: per-point optimum; lines: Ruckig), {row.backend}", fontsize=8)
-        fig.tight_layout()
         path = Path(out_dir) / f"inverse_accommodation_{safe_name(instance)}_schedule.png"
-        fig.savefig(path, dpi=90, metadata={"Software": None})
-        plt.close(fig)
+        _save(plt, fig, path)
         out.append((f"{instance}: damper schedule", path))
     return out
 
@@ -241,10 +238,8 @@ def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> lis
     ax.set_ylabel("net displacement")
     ax.set_title(f"displacement per pulse width (Fig. 6), |f_p| = {controller['pulse_height']:g}", fontsize=9)
     ax.legend(fontsize=7)
-    fig.tight_layout()
     path = Path(out_dir) / "impulse_scheduling_displacements.png"
-    fig.savefig(path, dpi=90, metadata={"Software": None})
-    plt.close(fig)
+    _save(plt, fig, path)
     out.append(("displacement table (Fig. 6)", path))
 
     for instance in sorted(rows.instance.unique()):
@@ -270,10 +265,8 @@ def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> lis
             ax.set_title(f"{instance}: {label}", fontsize=9)
             ax.legend(fontsize=7, loc="upper right")
         axes[-1].set_xlabel("time (s)")
-        fig.tight_layout()
         path = Path(out_dir) / f"impulse_scheduling_{safe_name(instance)}_response.png"
-        fig.savefig(path, dpi=90, metadata={"Software": None})
-        plt.close(fig)
+        _save(plt, fig, path)
         out.append((f"{instance}: error near the set-point (Figs. 7 and 9)", path))
 
     draws = frame[frame.verified & frame.instance.str.contains("/draw=")]
@@ -288,10 +281,8 @@ def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> lis
         ax.set_ylabel("draws")
         ax.set_title("Monte Carlo: final errors", fontsize=9)
         ax.legend(fontsize=7)
-        fig.tight_layout()
         path = Path(out_dir) / "impulse_scheduling_monte_carlo.png"
-        fig.savefig(path, dpi=90, metadata={"Software": None})
-        plt.close(fig)
+        _save(plt, fig, path)
         out.append(("Monte-Carlo final errors per controller", path))
     return out
 
@@ -317,8 +308,6 @@ def performance_profile(frame: pd.DataFrame, problem: str, out_dir: Path) -> tup
     ax.set_ylabel("share of cases solved")
     ax.set_title(f"{problem}: performance profile", fontsize=9)
     ax.legend(fontsize=6, ncol=2)
-    fig.tight_layout()
     path = Path(out_dir) / f"{problem}_profile.png"
-    fig.savefig(path, dpi=90, metadata={"Software": None})
-    plt.close(fig)
+    _save(plt, fig, path)
     return (f"{problem}: performance profile (Dolan-More)", path)
