@@ -8,6 +8,7 @@ written.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime as _dt
 import os
 import sys
@@ -16,6 +17,7 @@ from pathlib import Path
 from problems.errors import InputError
 
 DEFAULT_RESULTS = Path("results") / "runs"
+EXECUTORS = ("local", "dask", "dask-local")
 MAX_TIMEOUT_S = 86400.0
 
 
@@ -43,7 +45,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--backend", action="append", help="only these backends")
     run.add_argument("--settings", action="append", help="only these settings profiles (default, high_accuracy)")
     run.add_argument("--smoother", action="append", help="only these smoothers")
-    run.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    run.add_argument("--jobs", type=int, default=1, help="worker processes (default 1; with dask-local, the cluster's workers)")
+    run.add_argument("--executor", choices=EXECUTORS, default="local",
+                     help="local worker processes (default), a Dask cluster (dask, with --scheduler) or a new local Dask cluster")
+    run.add_argument("--scheduler", metavar="ADDRESS", help="address of the Dask scheduler (with --executor dask)")
     run.add_argument("--repeats", type=int, help="repeats per case (overrides the suite)")
     run.add_argument("--timeout", type=float, help="per-case time limit in seconds (overrides the suite)")
     run.add_argument("--out", type=Path, help=f"run directory (default {DEFAULT_RESULTS}/<run_id>)")
@@ -67,7 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     report = sub.add_parser("report", help="Markdown summary of a stored run")
     report.add_argument("run_dir", type=Path)
-    report.add_argument("--out", type=Path, help="directory for report.md (default: the run directory)")
+    report.add_argument("--out", type=Path, help="directory for the report (default: the run directory)")
+    report.add_argument("--compare", type=Path, metavar="BASE", help="add the comparison with this base run")
     return parser
 
 
@@ -113,12 +119,8 @@ def _progress_bar(total: int):
 
 
 def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
-    import solvers
-    from benchmarks import environment
     from benchmarks.report import write_report
-    from benchmarks.runner import configure_log, run_local
-    from benchmarks.store import RunStore
-    from benchmarks.suite import DEFAULT_SUITE, Selection, plan_problem_files, plan_suite
+    from benchmarks.runner import configure_log
 
     if args.jobs < 1:
         raise InputError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
@@ -126,69 +128,132 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         raise InputError(f"--repeats: expected a whole number >= 1, got {args.repeats}")
     if args.timeout is not None and not 0 < args.timeout <= MAX_TIMEOUT_S:
         raise InputError(f"--timeout: expected a number of seconds in (0, {MAX_TIMEOUT_S:g}], got {args.timeout}")
+    if (args.executor == "dask") != bool(args.scheduler):
+        raise InputError("--scheduler: expected an address with --executor dask, and only with it")
 
-    if args.resume:
-        given = [flag for flag, value in (("--suite", args.suite), ("--problem-file", args.problem_file), ("--out", args.out),
-                                          ("--problem", args.problem), ("--instance", args.instance), ("--backend", args.backend),
-                                          ("--settings", args.settings), ("--smoother", args.smoother),
-                                          ("--repeats", args.repeats), ("--timeout", args.timeout),
-                                          ("--shard", args.shard)) if value]
-        if given:
-            raise InputError(f"--resume: expected no {given[0]} with it (the run directory fixes the cases)")
+    pending = _resume_plan(args, argv) if args.resume else _new_plan(args, argv)
+    with _executor(args) as (workers, execute):
+        store, cases = pending(workers)
+        handler = configure_log(store.dir)
+        bar, update = _progress_bar(len(cases))
+        try:
+            stats = execute(cases, store, store.run_info().get("plugins", []), update)
+        finally:
+            store.close()
+            if bar is not None:
+                bar.close()
+            handler.close()
+    _append_history_when_complete(store)
+    report = write_report(store.dir)
+    counts = ", ".join(f"{k} {v}" for k, v in sorted(stats.statuses.items())) or "nothing left to run"
+    print(f"{store.dir}: {stats.cases} cases ({counts}); report {report}")
+    return 0
+
+
+def _append_history_when_complete(store) -> None:
+    """A complete, unsliced run of a suite that keeps history joins the history table."""
+    from benchmarks.history import append_history
+
+    info = store.run_info()
+    if info.get("history") and not info.get("shard") and store.done_case_ids() >= {c["case_id"] for c in store.cases()}:
+        append_history(store.dir)
+
+
+def _resume_plan(args: argparse.Namespace, argv: list[str]):
+    """Check the arguments and the run directory now; reopen it once the executor is up."""
+    from benchmarks.store import RunStore
+
+    given = [flag for flag, value in (("--suite", args.suite), ("--problem-file", args.problem_file), ("--out", args.out),
+                                      ("--problem", args.problem), ("--instance", args.instance), ("--backend", args.backend),
+                                      ("--settings", args.settings), ("--smoother", args.smoother),
+                                      ("--repeats", args.repeats), ("--timeout", args.timeout),
+                                      ("--shard", args.shard)) if value]
+    if given:
+        raise InputError(f"--resume: expected no {given[0]} with it (the run directory fixes the cases)")
+    RunStore.open(args.resume)
+
+    def pending(workers: int):
         store = RunStore.open(args.resume)
         done = store.done_case_ids()
         cases = [c for c in store.cases() if c["case_id"] not in done]
         resumed = store.run_info().get("resumed", [])
         store.update_run_info(resumed=resumed + [{
             "utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-            "command": ["ocsuite", *argv], "workers": args.jobs}])
-        workers = args.jobs
+            "command": ["ocsuite", *argv], "executor": args.executor, "workers": workers}])
         for case in cases:
-            case["workers"] = workers
-    else:
-        if args.suite and args.problem_file:
-            raise InputError("--problem-file: expected either --suite or --problem-file, not both")
-        sel = Selection(
-            problems=_names(args.problem), instances=_names(args.instance),
-            backends=_names(args.backend), settings=_names(args.settings),
-            smoothers=_names(args.smoother), repeats=args.repeats, timeout_s=args.timeout,
-        )
-        if args.suite == "":
-            raise InputError("--suite: expected a suite name or a .toml path")
-        plan = (plan_problem_files(args.problem_file, sel) if args.problem_file
-                else plan_suite(args.suite or DEFAULT_SUITE, sel))
-        shard = _shard(args.shard)
-        if shard is not None:
-            k, n = shard
-            plan.cases = [c for index, c in enumerate(plan.cases) if index % n == k - 1]
-            if not plan.cases:
-                raise InputError(f"--shard: slice {args.shard} of this matrix is empty")
-        run_id = environment.new_run_id()
-        workers = args.jobs
+            case.update(executor=args.executor, workers=workers)
+        return store, cases
+
+    return pending
+
+
+def _new_plan(args: argparse.Namespace, argv: list[str]):
+    """Plan the cases now (bad input stops here); write the run directory once the executor is up."""
+    import solvers
+    from benchmarks import environment
+    from benchmarks.store import RunStore
+    from benchmarks.suite import DEFAULT_SUITE, Selection, plan_problem_files, plan_suite
+
+    if args.suite and args.problem_file:
+        raise InputError("--problem-file: expected either --suite or --problem-file, not both")
+    sel = Selection(
+        problems=_names(args.problem), instances=_names(args.instance),
+        backends=_names(args.backend), settings=_names(args.settings),
+        smoothers=_names(args.smoother), repeats=args.repeats, timeout_s=args.timeout,
+    )
+    if args.suite == "":
+        raise InputError("--suite: expected a suite name or a .toml path")
+    plan = (plan_problem_files(args.problem_file, sel) if args.problem_file
+            else plan_suite(args.suite or DEFAULT_SUITE, sel))
+    shard = _shard(args.shard)
+    if shard is not None:
+        k, n = shard
+        plan.cases = [c for index, c in enumerate(plan.cases) if index % n == k - 1]
+        if not plan.cases:
+            raise InputError(f"--shard: slice {args.shard} of this matrix is empty")
+    run_id = environment.new_run_id()
+    out = args.out or DEFAULT_RESULTS / run_id
+    RunStore.check_new(out)
+
+    def pending(workers: int):
         for case in plan.cases:
-            case.update(run_id=run_id, executor="local", workers=workers)
-        threads = environment.pin_threads()
-        info = environment.describe(run_id, ["ocsuite", *argv], plan.suite, plan.fingerprint(), "local", workers)
-        info["threads"] = threads
+            case.update(run_id=run_id, executor=args.executor, workers=workers)
+        info = environment.describe(run_id, ["ocsuite", *argv], plan.suite, plan.fingerprint(), args.executor, workers)
+        info["threads"] = environment.pin_threads()
         info["plugins"] = solvers.plugins()
         info["shard"] = args.shard
-        store = RunStore.create(args.out or DEFAULT_RESULTS / run_id, plan.cases, info)
-        cases = plan.cases
+        info["history"] = plan.history
+        if args.scheduler:
+            info["scheduler"] = args.scheduler
+        return RunStore.create(out, plan.cases, info), plan.cases
 
-    environment.pin_threads()
-    handler = configure_log(store.dir)
-    bar, update = _progress_bar(len(cases))
+    return pending
+
+
+@contextlib.contextmanager
+def _executor(args: argparse.Namespace):
+    """``(workers, execute)`` for the chosen executor; ``execute(cases, store, plugins, progress)``."""
+    from benchmarks import environment
+
+    environment.pin_threads()  # before any worker process starts
+    if args.executor == "local":
+        from benchmarks.runner import run_local
+
+        yield args.jobs, lambda cases, store, plugins, progress: run_local(
+            cases, store, jobs=args.jobs, plugins=plugins, progress=progress)
+        return
+    from benchmarks import dask_executor
+
     try:
-        stats = run_local(cases, store, jobs=workers, plugins=store.run_info().get("plugins", []), progress=update)
+        client_context = dask_executor.connect(args.scheduler, args.jobs)
+        client = client_context.__enter__()
+    except OSError as err:
+        raise InputError(f"--scheduler: cannot reach a Dask scheduler at {args.scheduler} ({err})") from None
+    try:
+        yield dask_executor.worker_count(client), lambda cases, store, plugins, progress: dask_executor.run_dask(
+            cases, store, client, plugins=plugins, progress=progress)
     finally:
-        store.close()
-        if bar is not None:
-            bar.close()
-        handler.close()
-    report = write_report(store.dir)
-    counts = ", ".join(f"{k} {v}" for k, v in sorted(stats.statuses.items())) or "nothing left to run"
-    print(f"{store.dir}: {stats.cases} cases ({counts}); report {report}")
-    return 0
+        client_context.__exit__(None, None, None)
 
 
 def _shard(value: str | None) -> tuple[int, int] | None:
@@ -208,6 +273,7 @@ def cmd_merge(args: argparse.Namespace) -> int:
     from benchmarks.store import merge_runs
 
     store = merge_runs(args.out, args.shards)
+    _append_history_when_complete(store)
     report = write_report(store.dir)
     print(f"{store.dir}: {len(store.done_case_ids())} cases from {len(args.shards)} shards; report {report}")
     return 0
@@ -239,7 +305,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from benchmarks.report import write_report
 
-    path = write_report(args.run_dir, args.out)
+    path = write_report(args.run_dir, args.out, base=args.compare)
     print(path.read_text(), end="")
     return 0
 

@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from benchmarks import document
+from benchmarks.document import Heading, Text
 from benchmarks.store import load_results
 
 KEY = ["problem", "instance", "formulation", "backend", "settings", "smoother"]
@@ -103,23 +105,21 @@ def compare(base_dir: Path, new_dir: Path, t: Thresholds) -> Comparison:
     return out
 
 
-def render(result: Comparison, base_dir: Path, new_dir: Path, t: Thresholds) -> str:
+def summary_blocks(result: Comparison, t: Thresholds, level: int = 2) -> list:
+    """The comparison as report blocks: the thresholds, the regressions, the improvements."""
     failing = [r for r in result.regressions if not r.get("ignored")]
-    lines = [f"# Comparison: {base_dir} -> {new_dir}", "",
-             f"{result.matched} cases matched, {result.new_cases} new; thresholds: time x{t.factor:g} "
+    return [
+        Text(f"{result.matched} cases matched, {result.new_cases} new; thresholds: time x{t.factor:g} "
              f"(rank test at {t.alpha:g} with 3+ repeats, medians under {t.min_time_s:g} s not timed), "
-             f"objective rtol {t.objective_rtol:g}; failing checks: {', '.join(t.fail_on)}.", "",
-             f"## Regressions ({len(failing)})", ""]
-    rows = result.regressions or []
-    if rows:
-        lines += ["| case | check | detail | fails the run |", "|---|---|---|---|"]
-        lines += [f"| {r['case']} | {r['check']} | {r['detail']} | {'no' if r.get('ignored') else 'yes'} |" for r in rows]
-    else:
-        lines.append("None.")
-    lines += ["", f"## Improvements ({len(result.improvements)})", ""]
-    if result.improvements:
-        lines += ["| case | check | detail |", "|---|---|---|"]
-        lines += [f"| {r['case']} | {r['check']} | {r['detail']} |" for r in result.improvements]
-    else:
-        lines.append("None.")
-    return "\n".join(lines) + "\n"
+             f"objective rtol {t.objective_rtol:g}; failing checks: {', '.join(t.fail_on)}."),
+        Heading(level, f"Regressions ({len(failing)})"),
+        document.table("compare-regressions", ["case", "check", "detail", "fails the run"],
+                       [[r["case"], r["check"], r["detail"], "no" if r.get("ignored") else "yes"] for r in result.regressions]),
+        Heading(level, f"Improvements ({len(result.improvements)})"),
+        document.table("compare-improvements", ["case", "check", "detail"],
+                       [[r["case"], r["check"], r["detail"]] for r in result.improvements]),
+    ]
+
+
+def render(result: Comparison, base_dir: Path, new_dir: Path, t: Thresholds) -> str:
+    return document.to_markdown([Heading(1, f"Comparison: {base_dir} -> {new_dir}"), *summary_blocks(result, t)])

@@ -15,7 +15,8 @@ THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"
                     "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
 PACKAGES = ("casadi", "scipy", "numpy", "osqp", "qpsolvers", "toppra", "ruckig", "pandas",
             "pyarrow", "matplotlib", "jsonschema", "tqdm", "clarabel", "daqp", "highspy",
-            "piqp", "proxsuite", "quadprog", "scs", "ecos", "cvxopt", "qpalm", "numba")
+            "piqp", "proxsuite", "quadprog", "scs", "ecos", "cvxopt", "qpalm", "numba", "dask",
+            "distributed")
 
 
 def pin_threads() -> dict:

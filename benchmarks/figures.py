@@ -311,3 +311,36 @@ def performance_profile(frame: pd.DataFrame, problem: str, out_dir: Path) -> tup
     path = Path(out_dir) / f"{problem}_profile.png"
     _save(plt, fig, path)
     return (f"{problem}: performance profile (Dolan-More)", path)
+
+
+def commit_label(commit, dirty) -> str:
+    """A commit as a point label: its first 10 hex digits, ``+`` when the tree was dirty."""
+    text = str(commit)[:10] if isinstance(commit, str) and commit else "unknown"
+    return text + ("+" if pd.notna(dirty) and bool(dirty) else "")
+
+
+def trend(history: pd.DataFrame, problem: str, out_dir: Path) -> Path:
+    """asv-style trend of one problem across runs: shifted geometric mean of solve time and
+    success rate per backend and settings, one point per run labelled with its commit."""
+    plt = _pyplot()
+    rows = history[history.problem == problem]
+    runs = list(dict.fromkeys(history["run_id"]))
+    labels = [commit_label(*history.loc[history.run_id == r, ["git_commit", "git_dirty"]].iloc[0]) for r in runs]
+    position = {r: i for i, r in enumerate(runs)}
+    fig, (ax_time, ax_success) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    for (backend, settings), g in rows.groupby(["backend", "settings"], sort=True):
+        x = [position[r] for r in g["run_id"]]
+        style = "-" if settings == "default" else "--"
+        ax_time.plot(x, g["shifted_geomean_s"] * 1e3, style, marker="o", ms=3, lw=1, label=f"{backend} ({settings})")
+        ax_success.plot(x, 100 * g["success_rate"], style, marker="o", ms=3, lw=1)
+    ax_time.set_yscale("log")
+    ax_time.set_ylabel("shifted geomean (ms)")
+    ax_success.set_ylabel("success (%)")
+    ax_success.set_ylim(-2, 102)
+    ax_success.set_xticks(range(len(runs)), labels, rotation=45, ha="right", fontsize=7)
+    ax_success.set_xlabel("run (commit)")
+    ax_time.set_title(f"{problem}: trend across runs", fontsize=9)
+    ax_time.legend(fontsize=6, ncol=3)
+    path = Path(out_dir) / f"{problem}_trend.png"
+    _save(plt, fig, path)
+    return path

@@ -1,9 +1,13 @@
-"""Markdown summary of a stored run: one section per problem.
+"""The report of a stored run: Markdown, CSV tables, figures and one HTML page.
 
-Per backend and settings profile: cases, success rate, median solve time and the
-failures by status; per instance: the best and the median objective over the
-successful rows (in the sense of the problem's criterion). Output is a pure
-function of the rows, so the same run gives the same bytes.
+Per problem: per backend and settings profile the cases, success rate, median solve
+time and the failures by status; the aggregates and a performance profile; per
+instance the best and the median objective over the successful rows (in the sense
+of the problem's criterion); the problem's own tables and the papers' figures. Then
+the claims of the papers against the suite's values, the trend across the runs of
+the history table, a comparison with a base run where one is given, and the
+environment. Output is a pure function of the run directory (and of the history
+table and the base run), so the same input gives the same bytes.
 """
 
 from __future__ import annotations
@@ -13,8 +17,11 @@ from pathlib import Path
 
 import pandas as pd
 
+from benchmarks import document
 from benchmarks.aggregates import aggregate_table
-from benchmarks.figures import FIGURES, performance_profile
+from benchmarks.document import Figure, Heading, Table, Text
+from benchmarks.figures import FIGURES, commit_label, performance_profile, trend
+from benchmarks.history import read_history
 from benchmarks.store import load_results
 from problems.errors import InputError
 from solvers.base import STATUSES
@@ -28,13 +35,7 @@ def _fmt(value, digits: int = 4) -> str:
     return str(value)
 
 
-def _table(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
-def backend_table(frame: pd.DataFrame) -> str:
+def backend_table(frame: pd.DataFrame, name: str) -> Table:
     rows = []
     for (backend, settings), group in frame.groupby(["backend", "settings"], sort=True):
         failures = group.loc[~group["success"], "status"].value_counts()
@@ -49,19 +50,21 @@ def backend_table(frame: pd.DataFrame) -> str:
             _fmt(group.loc[group["success"], "solve_time_s"].min() * 1e3 if group["success"].any() else math.nan),
             failure_text,
         ])
-    return _table(["backend", "settings", "cases", "success", "median solve (ms)", "min solve (ms)", "failures by status"], rows)
+    return document.table(name, ["backend", "settings", "cases", "success", "median solve (ms)", "min solve (ms)",
+                                 "failures by status"], rows)
 
 
-def aggregates_markdown(frame: pd.DataFrame) -> str:
+def aggregates_blocks(frame: pd.DataFrame, name: str) -> list:
     table = aggregate_table(frame)
     rows = [[r.settings, r.backend, str(r.rows), f"{100 * r.success_rate:.1f}%", f"{100 * r.false_success_rate:.1f}%",
              _fmt(r.shifted_geomean_s * 1e3), f"{r.relative_to_best:.2f}"] for r in table.itertuples()]
-    return ("Shifted geometric mean of solve time (shift 1 ms; a failure costs its time limit), and its ratio "
-            "to the best backend of the same settings.\n\n"
-            + _table(["settings", "backend", "rows", "success", "false success", "shifted geomean (ms)", "x best"], rows))
+    return [Text("Shifted geometric mean of solve time (shift 1 ms; a failure costs its time limit), and its ratio "
+                 "to the best backend of the same settings."),
+            document.table(name, ["settings", "backend", "rows", "success", "false success", "shifted geomean (ms)",
+                                  "x best"], rows)]
 
 
-def instance_table(frame: pd.DataFrame) -> str:
+def instance_table(frame: pd.DataFrame, name: str) -> Table:
     rows = []
     for instance, group in frame.groupby("instance", sort=True):
         sense = group["objective_sense"].dropna()
@@ -75,10 +78,11 @@ def instance_table(frame: pd.DataFrame) -> str:
         else:
             best_text, median = "-", "-"
         rows.append([instance, sense, f"{len(ok)}/{len(group)}", best_text, median])
-    return _table(["instance", "sense", "successful rows", "best objective (backend, formulation)", "median objective"], rows)
+    return document.table(name, ["instance", "sense", "successful rows", "best objective (backend, formulation)",
+                                 "median objective"], rows)
 
 
-def slider_planning_table(frame: pd.DataFrame) -> str:
+def slider_planning_table(frame: pd.DataFrame) -> list:
     """Per instance, formulation, backend and smoother: the path scores."""
     cols = ["metric_mean_max_stiffness_index", "metric_loss_vs_raw_pct", "metric_largest_step_mm",
             "metric_step_limit_mm", "metric_velocity_limit_ratio", "metric_acceleration_limit_ratio",
@@ -94,10 +98,10 @@ def slider_planning_table(frame: pd.DataFrame) -> str:
     header = keys + ["success", "median solve (ms)", "mean eq. 10", "loss vs raw (%)", "largest step (mm)",
                      "step limit (mm)", "|v|/V", "|a|/A", "|j|/J", "duration (s)", "path deviation (mm)",
                      "failed points"]
-    return _table(header, rows)
+    return [document.table("slider_planning-paths", header, rows)]
 
 
-def region_table(frame: pd.DataFrame) -> str:
+def region_table(frame: pd.DataFrame) -> list:
     """Fig. 10: what the paper says of the region against what the suite finds."""
     rows = []
     for _, r in frame[frame.verified].sort_values(["instance", "backend"]).iterrows():
@@ -113,10 +117,10 @@ def region_table(frame: pd.DataFrame) -> str:
                      f"closed form for every gamma in [{r.metric_family_gamma_low:g}, {r.metric_family_gamma_high:g}] with "
                      f"diag({r.metric_family_a:g}, {r.metric_family_b:g}, gamma): {int(r.metric_family_lp_mismatch)} grid points "
                      f"differ from the LP region; at gamma = 0 exactly every point qualifies (the diagonal is singular)"])
-    return _table(["instance", "backend", "paper (Section 4.2)", "suite"], rows)
+    return [document.table("accommodation_region-paper", ["instance", "backend", "paper (Section 4.2)", "suite"], rows)]
 
 
-def cone_table(frame: pd.DataFrame) -> str:
+def cone_table(frame: pd.DataFrame) -> list:
     """Section 2.4: the dominant fraction of the PSD cross-section, exact and sampled."""
     from problems.accommodation import dominant_fraction_exact, dominant_fraction_sample
 
@@ -127,10 +131,11 @@ def cone_table(frame: pd.DataFrame) -> str:
         exact = dominant_fraction_exact(n)
         rows.append([str(n), f"{exact:.6g}", f"{estimate:.6g}", f"[{low:.6g}, {high:.6g}]",
                      "yes" if low <= exact <= high else "no", "uniform" if not tilt else f"det^{tilt:g} importance"])
-    return _table(["n", "exact 1/Gamma_n((n+1)/2)", "sampled", "95% interval", "exact inside", "sampler"], rows)
+    return [document.table("inverse_accommodation-cones", ["n", "exact 1/Gamma_n((n+1)/2)", "sampled", "95% interval",
+                                                           "exact inside", "sampler"], rows)]
 
 
-def impulse_table(frame: pd.DataFrame) -> str:
+def impulse_table(frame: pd.DataFrame) -> list:
     """Per controller: the single instances, and the Monte-Carlo draws aggregated
     (success = final error within the dead zone; error quantiles)."""
     rows = []
@@ -143,8 +148,9 @@ def impulse_table(frame: pd.DataFrame) -> str:
                      str(int(r.metric_pulses)), str(int(r.metric_reactivations)),
                      _fmt(float(r.get("metric_improvement_vs_pid_impulse", math.nan))),
                      _fmt(float(r.metric_overshoot_pct))])
-    parts = [_table(["instance", "controller", "smoother", "final |e|", "tail |e|", "limit cycle p-p", "d1",
-                     "settle (s)", "pulses", "re-activations", "x better than pid-impulse", "overshoot (%)"], rows)]
+    parts = [document.table("impulse_scheduling-controllers",
+                            ["instance", "controller", "smoother", "final |e|", "tail |e|", "limit cycle p-p", "d1",
+                             "settle (s)", "pulses", "re-activations", "x better than pid-impulse", "overshoot (%)"], rows)]
     draws = frame[frame["instance"].str.contains("/draw=")].copy()
     if len(draws):
         draws["family"] = draws["instance"].str.split("/").str[0]
@@ -154,10 +160,13 @@ def impulse_table(frame: pd.DataFrame) -> str:
             mc.append([family, backend, str(len(g)), f"{100 * g['metric_in_dead_zone'].mean():.1f}%",
                        f"{e.quantile(0.5):.3g}", f"{e.quantile(0.9):.3g}", f"{e.max():.3g}",
                        f"{g['metric_tail_error'].median():.3g}"])
-        parts += ["", _table(["Monte Carlo", "controller", "draws", "final error in dead zone", "median |e|",
-                              "90% |e|", "max |e|", "median tail |e|"], mc)]
-        parts += ["", *_schedule_verdicts(draws)]
-    return "\n".join(parts)
+        parts.append(document.table("impulse_scheduling-monte-carlo",
+                                    ["Monte Carlo", "controller", "draws", "final error in dead zone", "median |e|",
+                                     "90% |e|", "max |e|", "median tail |e|"], mc))
+        verdicts = _schedule_verdicts(draws)
+        if verdicts:
+            parts.append(Text("\n".join(verdicts)))
+    return parts
 
 
 def _schedule_verdicts(draws: pd.DataFrame) -> list[str]:
@@ -189,33 +198,79 @@ PROBLEM_TABLES = {"impulse_scheduling": ("Controllers", impulse_table),
                   "inverse_accommodation": ("Cones (Section 2.4; n = 2 is 2/pi)", cone_table)}
 
 
-def render(frame: pd.DataFrame, info: dict, figures: dict | None = None) -> str:
-    parts = [f"# Run {info.get('run_id', '?')}: suite {info.get('suite', '?')}", ""]
-    parts.append(f"{len(frame)} rows; commit {info.get('git_commit') or 'unknown'}"
-                 f"{' (dirty)' if info.get('git_dirty') else ''}; {info.get('cpu_model', '?')}, "
-                 f"{info.get('cores', '?')} cores; executor {info.get('executor', '?')} with "
-                 f"{info.get('workers', '?')} workers.")
-    parts.append("")
-    parts.append("Success = status optimal or feasible and verified by the problem's own model. "
-                 "Times are the solve alone (build apart), medians over rows.")
+def environment_table(info: dict) -> Table:
+    keys = ["run_id", "suite", "started_utc", "command", "git_commit", "git_dirty", "suite_hash", "python", "os",
+            "cpu_model", "cores", "executor", "workers", "scheduler", "shard", "plugins"]
+    rows = [[key, " ".join(info[key]) if key == "command" else _fmt(info[key])]
+            for key in keys if info.get(key) not in (None, [], "")]
+    rows += [[f"threads: {k}", str(v)] for k, v in sorted((info.get("threads") or {}).items())]
+    rows += [[f"package: {k}", str(v)] for k, v in sorted((info.get("packages") or {}).items()) if v]
+    rows += [["merged from", ", ".join(m.get("run_id") or "?" for m in info["merged_from"])]] if info.get("merged_from") else []
+    return document.table("environment", ["key", "value"], rows)
+
+
+def history_blocks(history: pd.DataFrame, out_dir: Path) -> list:
+    """Trend of solve time and success per backend across the runs of the history table."""
+    blocks = [Heading(2, "History"),
+              Text(f"{history['run_id'].nunique()} runs of suite {history['suite'].iloc[0]} in the history table, "
+                   "oldest first; each point is labelled with its commit.")]
+    runs = history.drop_duplicates("run_id")[["run_id", "started_utc", "git_commit", "git_dirty"]]
+    blocks.append(document.table("history-runs", ["run", "started (UTC)", "commit"],
+                                 [[r.run_id, r.started_utc, commit_label(r.git_commit, r.git_dirty)] for r in runs.itertuples()]))
+    for problem in sorted(history["problem"].unique()):
+        path = trend(history, problem, out_dir)
+        blocks.append(Figure(f"{problem}: shifted geometric mean of solve time and success rate per backend across runs", path))
+    return blocks
+
+
+def compare_blocks(base_dir: Path, run_dir: Path) -> list:
+    from benchmarks.compare import Thresholds, compare, summary_blocks
+
+    return [Heading(2, f"Comparison with {Path(base_dir).name}"),
+            *summary_blocks(compare(base_dir, run_dir, Thresholds()), Thresholds(), level=3)]
+
+
+def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFrame | None,
+              out_dir: Path, base_dir: Path | None, run_dir: Path) -> list:
+    from benchmarks.claims import claims_table
+
+    blocks = [Heading(1, f"Run {info.get('run_id', '?')}: suite {info.get('suite', '?')}"),
+              Text(f"{len(frame)} rows; commit {info.get('git_commit') or 'unknown'}"
+                   f"{' (dirty)' if info.get('git_dirty') else ''}; {info.get('cpu_model', '?')}, "
+                   f"{info.get('cores', '?')} cores; executor {info.get('executor', '?')} with "
+                   f"{info.get('workers', '?')} workers."),
+              Text("Success = status optimal or feasible and verified by the problem's own model. "
+                   "Times are the solve alone (build apart), medians over rows.")]
     for problem, group in frame.groupby("problem", sort=True):
-        parts += ["", f"## {problem}", "", "### Backends", "", backend_table(group), "",
-                  "### Aggregates", "", aggregates_markdown(group), "",
-                  "### Instances", "", instance_table(group)]
+        blocks += [Heading(2, problem), Heading(3, "Backends"), backend_table(group, f"{problem}-backends"),
+                   Heading(3, "Aggregates"), *aggregates_blocks(group, f"{problem}-aggregates"),
+                   Heading(3, "Instances"), instance_table(group, f"{problem}-instances")]
         if problem in PROBLEM_TABLES:
-            title, table = PROBLEM_TABLES[problem]
-            parts += ["", f"### {title}", "", table(group)]
-        if figures and figures.get(problem):
-            parts += ["", "### Figures", ""]
-            parts += [f"![{title}]({path.name})" for title, path in figures[problem]]
-    return "\n".join(parts) + "\n"
+            title, make = PROBLEM_TABLES[problem]
+            blocks += [Heading(3, title), *make(group)]
+        if figures.get(problem):
+            blocks += [Heading(3, "Figures"), *(Figure(title, path) for title, path in figures[problem])]
+    blocks += [Heading(2, "Claims of the papers"),
+               Text("Each claim the suite checks: the paper's value, the suite's value from this run's rows, and "
+                    "whether it is reproduced ('not run' where this run has no rows for it)."),
+               claims_table(frame)]
+    if history is not None and len(history):
+        blocks += history_blocks(history, out_dir)
+    if base_dir is not None:
+        blocks += compare_blocks(base_dir, run_dir)
+    blocks += [Heading(2, "Environment"), environment_table(info)]
+    return blocks
 
 
-def write_report(run_dir: Path, out: Path | None = None) -> Path:
+def write_report(run_dir: Path, out: Path | None = None, base: Path | None = None) -> Path:
+    """Write ``report.md``, ``report.html``, ``tables/*.csv`` and the figures; return the Markdown's path."""
     frame, info = load_results(run_dir)
+    if base is not None:
+        load_results(base)  # a bad base run stops the report before anything is written
     out_dir = Path(out) if out else Path(run_dir)
     if any(p.exists() and not p.is_dir() for p in (out_dir, *out_dir.parents)):
         raise InputError(f"--out: {out_dir} is (inside) a file; expected a directory")
+    history = read_history(Path(run_dir), info)
     out_dir.mkdir(parents=True, exist_ok=True)
     figures = {problem: draw(frame, Path(run_dir), out_dir)
                for problem, draw in FIGURES.items() if problem in set(frame["problem"])}
@@ -223,6 +278,10 @@ def write_report(run_dir: Path, out: Path | None = None) -> Path:
         profile = performance_profile(frame, problem, out_dir)
         if profile is not None:
             figures.setdefault(problem, []).append(profile)
+    blocks = blocks_of(frame, info, figures, history, out_dir, base, Path(run_dir))
+    document.write_tables(blocks, out_dir / "tables")
+    title = f"ocsuite: run {info.get('run_id', '?')}, suite {info.get('suite', '?')}"
+    (out_dir / "report.html").write_text(document.to_html(blocks, title))
     path = out_dir / "report.md"
-    path.write_text(render(frame, info, figures))
+    path.write_text(document.to_markdown(blocks))
     return path

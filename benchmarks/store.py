@@ -70,13 +70,19 @@ class RunStore:
         self._rows: list[dict] = []
 
     # -- creation and reopening ---------------------------------------------------------
-    @classmethod
-    def create(cls, directory: Path, cases: list[dict], run_info: dict) -> "RunStore":
+    @staticmethod
+    def check_new(directory: Path) -> None:
+        """Refuse a run directory that cannot be created or already holds a run."""
         directory = Path(directory)
         if any(p.exists() and not p.is_dir() for p in (directory, *directory.parents)):
             raise InputError(f"--out: {directory} is (inside) a file; expected a directory")
         if (directory / "cases.json").exists():
             raise InputError(f"--out: {directory} already holds a run (use --resume {directory} to finish it)")
+
+    @classmethod
+    def create(cls, directory: Path, cases: list[dict], run_info: dict) -> "RunStore":
+        directory = Path(directory)
+        cls.check_new(directory)
         directory.mkdir(parents=True, exist_ok=True)
         store = cls(directory)
         write_json_atomic(directory / "cases.json", cases)
@@ -184,12 +190,15 @@ class RunStore:
 
 
 def load_results(directory: Path) -> tuple[pd.DataFrame, dict]:
-    """Rows of a run (from rows.jsonl, the complete record) and its run.json."""
+    """Rows of a run and its run.json. The rows come from rows.jsonl, the complete record;
+    a run kept without it (a committed baseline) is read from its results.parquet."""
     directory = Path(directory)
     if not (directory / "run.json").is_file():
         raise InputError(f"{directory}: not a run directory (no run.json)")
     store = RunStore(directory)
     store.run_info()
+    if not store.rows_path.exists() and (directory / "results.parquet").is_file():
+        return pd.read_parquet(directory / "results.parquet"), store.run_info()
     rows = store._read_rows()
     if not rows:
         raise InputError(f"{directory}: the run has no finished case yet")
@@ -216,6 +225,10 @@ def merge_runs(out: Path, shards: list[Path]) -> RunStore:
             cases.append(case)
         rows += store._rows
     info = dict(infos[0])
+    slices = {i.get("shard") for i in infos}
+    count = str(infos[0].get("shard") or "/").split("/")[-1]
+    whole = count.isdigit() and slices == {f"{k}/{count}" for k in range(1, int(count) + 1)}
+    info.update(shard=None if whole else "merged", history=bool(whole and all(i.get("history") for i in infos)))
     info["merged_from"] = [{"run_id": i.get("run_id"), "shard": i.get("shard"), "command": i.get("command")} for i in infos]
     merged = RunStore.create(Path(out), cases, info)
     for path, store in zip(shards, stores):

@@ -36,6 +36,7 @@ SUITE_SCHEMA = {
         "repeats": {"type": "integer", "minimum": 1},
         "timeout_s": {"type": "number", "exclusiveMinimum": 0, "maximum": 86400},
         "seed": {"type": "integer", "minimum": 0},
+        "history": {"type": "boolean"},
         "entry": {"type": "array", "minItems": 1, "items": {
             "type": "object",
             "additionalProperties": False,
@@ -64,6 +65,11 @@ class Selection:
     smoothers: list[str] = field(default_factory=list)
     repeats: int | None = None
     timeout_s: float | None = None
+
+    def is_everything(self) -> bool:
+        """No filter and no override: the suite as its file says."""
+        return not (self.problems or self.instances or self.backends or self.settings or self.smoothers
+                    or self.repeats or self.timeout_s)
 
 
 def resolve_suite(name_or_path: str) -> Path:
@@ -175,6 +181,7 @@ class Plan:
     suite: str
     cases: list[dict]
     files: list[Path]
+    history: bool = False  # a complete run appends its summary to the history table
 
     def fingerprint(self) -> str:
         digest = hashlib.sha256()
@@ -201,7 +208,7 @@ def plan_suite(suite_ref: str, sel: Selection) -> Plan:
         instances = load_instance_file(problem_path)
         cases += expand_entry(problem_path, instances, entry, sel, doc["name"], repeats,
                               timeout_s, doc.get("seed", 0), where)
-    return Plan(doc["name"], _unique(cases, path), files)
+    return Plan(doc["name"], _unique(cases, path), files, history=doc.get("history", False) and sel.is_everything())
 
 
 def plan_problem_files(paths: list[str], sel: Selection) -> Plan:

@@ -27,6 +27,7 @@ CORE_COLUMNS = (
 EXTRA_COLUMNS = ("case_id", "objective_sense", "backend_solve_time_s", "timeout_s", "executor", "workers")
 SUCCESS_STATUSES = ("optimal", "feasible")
 ARTIFACTS_KEY = "_artifacts"  # arrays travel with the row to the store, never into the table
+MAX_STORED_SAMPLES = 1000  # of a smoothed trajectory kept for the figures (scores use every sample)
 
 
 def base_row(case: dict) -> dict:
@@ -124,7 +125,8 @@ def _run(case: dict, cache: Cache, row: dict) -> None:
     row.update(verified=check.verified, objective=check.objective,
                primal_residual=check.primal_residual)
     row.update({f"metric_{k}": v for k, v in check.metrics.items()})
-    artifacts = dict(check.artifacts)
+    # arrays are the same for every repeat of a case: the first repeat keeps them
+    artifacts = dict(check.artifacts) if not case.get("repeat") else {}
     if artifacts:
         row[ARTIFACTS_KEY] = artifacts  # completed in place by the smoother below
 
@@ -143,5 +145,6 @@ def _run(case: dict, cache: Cache, row: dict) -> None:
         row["smooth_time_s"] = time.perf_counter() - t
         scores = problem.score_motion(instance, formulation_name, result.x, trajectory)
         row.update({f"metric_{k}": v for k, v in scores.items()})
-        if artifacts:
-            artifacts.update(smoothed_t=trajectory.t, smoothed_position=trajectory.position)
+        if artifacts:  # for the figures: at most MAX_STORED_SAMPLES samples, the last one kept
+            keep = np.unique(np.linspace(0, len(trajectory.t) - 1, min(len(trajectory.t), MAX_STORED_SAMPLES)).round().astype(int))
+            artifacts.update(smoothed_t=trajectory.t[keep], smoothed_position=trajectory.position[keep])

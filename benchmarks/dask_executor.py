@@ -1,0 +1,156 @@
+"""The Dask executor: the case matrix runs as tasks on a Dask distributed cluster.
+
+``--executor dask --scheduler ADDRESS`` uses a running cluster; ``--executor
+dask-local`` starts a ``LocalCluster`` of ``--jobs`` single-threaded worker processes.
+A case runs inside a worker process, which keeps built solvers across the cases it
+is given (as the local workers do). Rows come back to this process, which alone
+writes the run directory, so a cluster needs no shared file system.
+
+A case over its time limit ends its worker process: a watchdog thread in the task
+records the case on the scheduler's event log and exits the process; the row says
+``timeout``. A worker process that dies otherwise gives a ``crashed`` row. A local
+cluster is configured so that a task is never retried on another worker
+(``allowed-failures`` 0), and no more cases are in flight than there are workers, so a
+death costs one row. A remote scheduler
+keeps its own settings: with Dask's default of 3 retries, a case that kills its
+worker is tried on 4 workers before its row says ``crashed``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import threading
+import time
+from pathlib import Path
+from typing import Callable
+
+from benchmarks.runner import RunStats, c_output_to
+from benchmarks.store import RunStore
+from benchmarks.worker import base_row
+
+log = logging.getLogger("ocsuite")
+
+TIMEOUT_TOPIC = "ocsuite-timeout"
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.scheduler.allowed-failures": 0,
+    "distributed.worker.daemon": False,
+    "distributed.admin.system-monitor.gil.enabled": False,
+}
+_worker_cache = None
+
+
+def _timed_out(worker, case_id: str, timeout_s: float) -> None:
+    """Watchdog: report the case to the scheduler, give the message time to leave, exit."""
+    with contextlib.suppress(Exception):
+        worker.log_event(TIMEOUT_TOPIC, {"case_id": case_id, "timeout_s": timeout_s})
+    time.sleep(1.0)
+    os._exit(124)
+
+
+def run_case_task(case: dict, plugins: list[str], output_path: str | None) -> dict:
+    """One case on a Dask worker (the task function; importable there)."""
+    global _worker_cache
+    from distributed import get_worker
+
+    import solvers
+    from benchmarks.worker import Cache, run_case
+
+    if _worker_cache is None:
+        solvers.load_plugins(plugins)
+        _worker_cache = Cache()
+    watchdog = threading.Timer(case["timeout_s"], _timed_out, args=(get_worker(), case["case_id"], case["timeout_s"]))
+    watchdog.daemon = True
+    watchdog.start()
+    try:
+        # solver libraries print from C; on a worker that sees the run directory it goes to the log
+        redirect = output_path and Path(output_path).parent.is_dir()
+        with c_output_to(output_path) if redirect else contextlib.nullcontext():
+            return run_case(case, _worker_cache)
+    finally:
+        watchdog.cancel()
+
+
+@contextlib.contextmanager
+def connect(scheduler: str | None, jobs: int):
+    """A client of the cluster at ``scheduler``, or of a new local cluster of ``jobs`` workers."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        with Client(scheduler, timeout="10s") as client:
+            yield client
+        return
+    # the scheduler runs in this process; what it logs of dead workers is in the rows already
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        with LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
+                          silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+            yield client
+
+
+def worker_count(client) -> int:
+    return len(client.scheduler_info().get("workers", {}))
+
+
+def run_dask(cases: list[dict], store: RunStore, client, plugins: list[str] | None = None,
+             progress: Callable[[dict], None] | None = None) -> RunStats:
+    """Run ``cases`` as tasks on ``client``'s cluster, appending each row to ``store``."""
+    from distributed import as_completed
+
+    stats = RunStats()
+    if not cases:
+        return stats
+    output = str(store.dir / "solver-output.log")
+    plugins = list(plugins or [])
+    # at most one case in flight per worker, so a worker that dies takes only its own case
+    # with it; pure=False: repeats of a case are distinct tasks
+    in_flight = max(1, worker_count(client))
+    pending = iter(enumerate(cases))
+    futures: dict = {}
+
+    def submit() -> None:
+        index, case = next(pending, (None, None))
+        if case is not None:
+            future = client.submit(run_case_task, case, plugins, output, key=f"ocsuite-case-{index}", pure=False)
+            futures[future] = case
+            running.add(future)
+
+    running = as_completed()
+    for _ in range(in_flight):
+        submit()
+    for future in running:
+        case = futures.pop(future)
+        submit()
+        try:
+            row = future.result()
+        except Exception as err:  # the worker died (KilledWorker) or the task could not run
+            row = _failed_row(client, case, err)
+        future.release()
+        store.append(row)
+        stats.cases += 1
+        stats.statuses[row["status"]] = stats.statuses.get(row["status"], 0) + 1
+        log.info("%s: %s (solve %.3g s)", row["case_id"], row["status"], row.get("solve_time_s") or float("nan"))
+        if progress:
+            progress(row)
+    return stats
+
+
+def _failed_row(client, case: dict, err: Exception) -> dict:
+    row = base_row(case)
+    timed_out = False
+    for _ in range(20):  # the watchdog's event may trail the worker's death by a moment
+        events = client.get_events(TIMEOUT_TOPIC)
+        if any(msg.get("case_id") == case["case_id"] for _, msg in events):
+            timed_out = True
+            break
+        if type(err).__name__ != "KilledWorker":
+            break
+        time.sleep(0.1)
+    if timed_out:
+        row.update(status="timeout", message=f"no answer within {case['timeout_s']:g} s; Dask worker ended")
+    else:
+        text = f"{type(err).__name__}: {err}".splitlines()[0][:300]
+        row.update(status="crashed", message=f"Dask worker died or the task failed ({text})")
+    return row
