@@ -10,8 +10,8 @@ A case over its time limit ends its worker process: a watchdog thread in the tas
 records the case on the scheduler's event log and exits the process; the row says
 ``timeout``. A worker process that dies otherwise gives a ``crashed`` row. A local
 cluster is configured so that a task is never retried on another worker
-(``allowed-failures`` 0), and no more cases are in flight than there are workers, so a
-death costs one row. A remote scheduler
+(``allowed-failures`` 0), and each worker has one case at a time (see :func:`run_dask`),
+so a death costs one row. A remote scheduler
 keeps its own settings: with Dask's default of 3 retries, a case that kills its
 worker is tried on 4 workers before its row says ``crashed``.
 """
@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from benchmarks.runner import RunStats, c_output_to
+from benchmarks.runner import CaseQueue, RunStats, affinity_key, c_output_to
 from benchmarks.store import RunStore
 from benchmarks.worker import base_row
 
@@ -91,50 +91,73 @@ def connect(scheduler: str | None, jobs: int):
 
 
 def worker_count(client) -> int:
-    return len(client.scheduler_info().get("workers", {}))
+    return len(worker_addresses(client))
 
 
 def run_dask(cases: list[dict], store: RunStore, client, plugins: list[str] | None = None,
-             progress: Callable[[dict], None] | None = None) -> RunStats:
-    """Run ``cases`` as tasks on ``client``'s cluster, appending each row to ``store``."""
-    from distributed import as_completed
+             progress: Callable[[dict], None] | None = None, worker_wait_s: float = 120.0) -> RunStats:
+    """Run ``cases`` as tasks on ``client``'s cluster, appending each row to ``store``.
+
+    As the local executor does, each worker runs whole affinity groups in plan order
+    (:class:`benchmarks.runner.CaseQueue`), one case in flight per worker: the next case
+    of a worker's group is sent to that worker when its previous case is back. So a
+    worker that dies takes only its own case with it, and every built solver sees the
+    same sequence of solves as in a local run.
+    """
+    from distributed import wait
 
     stats = RunStats()
-    if not cases:
-        return stats
     output = str(store.dir / "solver-output.log")
     plugins = list(plugins or [])
-    # at most one case in flight per worker, so a worker that dies takes only its own case
-    # with it; pure=False: repeats of a case are distinct tasks
-    in_flight = max(1, worker_count(client))
-    pending = iter(enumerate(cases))
-    futures: dict = {}
+    queue = CaseQueue(cases)
+    groups: dict[str, tuple | None] = {}  # worker address -> the group it holds
+    running: dict = {}  # future -> (worker address, case)
+    count = 0
+    waiting_since = None
 
-    def submit() -> None:
-        index, case = next(pending, (None, None))
-        if case is not None:
-            future = client.submit(run_case_task, case, plugins, output, key=f"ocsuite-case-{index}", pure=False)
-            futures[future] = case
-            running.add(future)
-
-    running = as_completed()
-    for _ in range(in_flight):
-        submit()
-    for future in running:
-        case = futures.pop(future)
-        submit()
-        try:
-            row = future.result()
-        except Exception as err:  # the worker died (KilledWorker) or the task could not run
-            row = _failed_row(client, case, err)
-        future.release()
-        store.append(row)
-        stats.cases += 1
-        stats.statuses[row["status"]] = stats.statuses.get(row["status"], 0) + 1
-        log.info("%s: %s (solve %.3g s)", row["case_id"], row["status"], row.get("solve_time_s") or float("nan"))
-        if progress:
-            progress(row)
+    while queue or running:
+        busy = {address for address, _ in running.values()}
+        for address in worker_addresses(client):
+            groups.setdefault(address, None)
+            if address in busy or not queue:
+                continue
+            held = {key for other, key in groups.items() if other != address}
+            case = queue.take(groups[address], held)
+            if case is None:
+                continue
+            groups[address] = affinity_key(case)
+            future = client.submit(run_case_task, case, plugins, output, key=f"ocsuite-case-{count}", pure=False,
+                                   workers=[address], allow_other_workers=True)
+            count += 1
+            running[future] = (address, case)
+        if not running:  # no worker to take the rest (they died and are not back yet)
+            waiting_since = waiting_since or time.monotonic()
+            if time.monotonic() - waiting_since > worker_wait_s:
+                raise RuntimeError(f"no Dask worker available for {worker_wait_s:g} s")
+            time.sleep(0.2)
+            continue
+        waiting_since = None
+        with contextlib.suppress(TimeoutError):
+            wait(list(running), timeout=1.0, return_when="FIRST_COMPLETED")
+        for future in [f for f in running if f.done()]:
+            address, case = running.pop(future)
+            try:
+                row = future.result()
+            except Exception as err:  # the worker died (KilledWorker) or the task could not run
+                row = _failed_row(client, case, err)
+                groups.pop(address, None)  # a restarted worker comes back under a new address
+            future.release()
+            store.append(row)
+            stats.cases += 1
+            stats.statuses[row["status"]] = stats.statuses.get(row["status"], 0) + 1
+            log.info("%s: %s (solve %.3g s)", row["case_id"], row["status"], row.get("solve_time_s") or float("nan"))
+            if progress:
+                progress(row)
     return stats
+
+
+def worker_addresses(client) -> list[str]:
+    return sorted(client.scheduler_info().get("workers", {}))
 
 
 def _failed_row(client, case: dict, err: Exception) -> dict:

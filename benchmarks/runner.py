@@ -116,8 +116,15 @@ class RunStats:
     statuses: dict = field(default_factory=dict)
 
 
-class _Queue:
-    """Pending cases grouped by affinity key, in plan order."""
+class CaseQueue:
+    """Pending cases grouped by affinity key, in plan order.
+
+    A worker keeps the group it started until the group is done, and a group is never
+    split between workers. So every built solver sees the same cases in the same order
+    (build, warm-up, then the group's cases in plan order) whatever the executor and the
+    number of workers: backends that keep state from call to call (qpOASES hot-starts
+    from its previous working set) then give the same rows in every run.
+    """
 
     def __init__(self, cases: list[dict]):
         self.groups: OrderedDict[tuple, deque] = OrderedDict()
@@ -127,12 +134,15 @@ class _Queue:
     def __bool__(self) -> bool:
         return bool(self.groups)
 
-    def take(self, preferred: tuple | None, held: set) -> dict:
-        """The next case of the worker's own group, else of a group no busy worker holds."""
-        if preferred in self.groups:
-            key = preferred
+    def take(self, own: tuple | None, held: set) -> dict | None:
+        """The next case of the worker's own group, else the first case of a group that no
+        other worker holds; None when every group left is held by another worker."""
+        if own in self.groups:
+            key = own
         else:
-            key = next((k for k in self.groups if k not in held), next(iter(self.groups)))
+            key = next((k for k in self.groups if k not in held), None)
+            if key is None:
+                return None
         group = self.groups[key]
         case = group.popleft()
         if not group:
@@ -157,7 +167,7 @@ def run_local(cases: list[dict], store: RunStore, jobs: int = 1, plugins: list[s
     ctx = _context()
     output = str(store.dir / "solver-output.log")
     plugins = list(plugins or [])
-    queue = _Queue(cases)
+    queue = CaseQueue(cases)
     workers = [_Worker(ctx, plugins, output) for _ in range(max(1, min(jobs, len(cases))))]
 
     def finish(worker: _Worker, row: dict) -> None:
@@ -181,8 +191,10 @@ def run_local(cases: list[dict], store: RunStore, jobs: int = 1, plugins: list[s
         while queue or any(w.case is not None for w in workers):
             for worker in workers:
                 if worker.case is None and queue:
-                    held = {w.key for w in workers if w.case is not None}
-                    worker.send(queue.take(worker.key, held))
+                    held = {w.key for w in workers if w is not worker}
+                    case = queue.take(worker.key, held)
+                    if case is not None:
+                        worker.send(case)
             busy = [w for w in workers if w.case is not None]
             now = time.perf_counter()
             deadline = min(w.sent_at + w.case["timeout_s"] for w in busy)

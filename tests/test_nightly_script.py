@@ -1,0 +1,45 @@
+""".ci/nightly, the script the scheduled workflow calls: run, compare, report, exit status."""
+
+import os
+import subprocess
+import sys
+
+import pandas as pd
+
+from tests.conftest import REPO
+
+SCRIPT = REPO / ".ci" / "nightly"
+FEW = ["smoke", "--problem", "stiffness_shaping", "--instance", "centre-max-stiffness-*",
+       "--backend", "casadi-ipopt", "--smoother", "none"]
+
+
+def nightly(args, out, baseline="", fail_on="", plugins=""):
+    env = {**os.environ, "OCSUITE_PYTHON": sys.executable, "OCSUITE_OUT": str(out), "OCSUITE_BASELINE": baseline,
+           "OCSUITE_FAIL_ON": fail_on, "OCSUITE_PLUGINS": plugins, "PYTHONPATH": str(REPO)}
+    return subprocess.run(["bash", str(SCRIPT), *args], env=env, capture_output=True, text=True, timeout=600)
+
+
+def test_the_script_runs_the_smoke_suite(tmp_path):
+    out = tmp_path / "runs" / "smoke"
+    proc = nightly(["smoke"], out)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    frame = pd.read_parquet(out / "results.parquet")
+    assert len(frame) == len(pd.read_json(out / "cases.json"))
+    assert set(frame["problem"]) == {"stiffness_shaping", "slider_planning", "inverse_accommodation",
+                                     "accommodation_region", "impulse_scheduling"}
+    assert (out / "report.html").is_file() and (out / "report.md").is_file()
+    assert f"report: {out}/report.html" in proc.stdout
+
+
+def test_the_script_fails_on_a_regression_and_only_then(tmp_path):
+    base = tmp_path / "base"
+    assert nightly(FEW, base).returncode == 0
+    checks = "success,objective,status,missing"  # one repeat: times are not tested
+    same = nightly(FEW, tmp_path / "same", baseline=str(base), fail_on=checks)
+    assert same.returncode == 0, same.stdout + same.stderr[-2000:]
+    assert "Regressions (0)" in (tmp_path / "same" / "compare.md").read_text()
+    assert "Comparison with base" in (tmp_path / "same" / "report.html").read_text()
+    wrong = nightly(FEW, tmp_path / "wrong", baseline=str(base), fail_on=checks, plugins="tests.plugin_wrong_ipopt")
+    assert wrong.returncode == 1, wrong.stdout + wrong.stderr[-2000:]
+    compared = (tmp_path / "wrong" / "compare.md").read_text()
+    assert "Regressions (2)" in compared and compared.count("| success |") == 2
