@@ -1,4 +1,5 @@
-"""Aggregates over a run, per problem and settings profile (qpbenchmark's conventions).
+"""Aggregates over a run, per problem and settings profile (qpbenchmark's conventions),
+over the rows each backend attempted (not ``unavailable`` or ``skipped`` ones).
 
 - success rate, and the false-success rate: rows whose backend reported ``optimal`` or
   ``feasible`` but whose answer the problem's verification rejected;
@@ -17,6 +18,8 @@ import numpy as np
 import pandas as pd
 
 SHIFT_S = 1e-3
+# rows that are no attempt of the backend: it is not installed, or the smoother had nothing to do
+NOT_ATTEMPTED = ("unavailable", "skipped")
 CASE = ["instance", "formulation", "smoother", "repeat"]
 
 
@@ -33,7 +36,7 @@ def charged_times(frame: pd.DataFrame) -> pd.Series:
 
 def aggregate_table(frame: pd.DataFrame) -> pd.DataFrame:
     rows = []
-    frame = frame[frame["status"] != "unavailable"]
+    frame = frame[~frame["status"].isin(NOT_ATTEMPTED)]
     for (settings, backend), g in frame.groupby(["settings", "backend"], sort=True):
         reported = g["status"].isin(["optimal", "feasible"])
         rows.append({"settings": settings, "backend": backend, "rows": len(g),
@@ -49,7 +52,7 @@ def aggregate_table(frame: pd.DataFrame) -> pd.DataFrame:
 
 def performance_profiles(frame: pd.DataFrame, taus: np.ndarray) -> dict[str, np.ndarray]:
     """backend -> share of cases solved within tau x the best backend's time, per tau."""
-    frame = frame[frame["status"] != "unavailable"]
+    frame = frame[~frame["status"].isin(NOT_ATTEMPTED)]
     ok = frame[frame["success"]]
     if ok.empty:
         return {}

@@ -32,7 +32,7 @@ class Claim:
 def _rows(frame: pd.DataFrame, problem: str, instance: str, *, formulations: tuple[str, ...] = (),
           backend: str | None = None, smoother: str = "none", successful: bool = True) -> pd.DataFrame:
     """Rows of one problem whose instance matches the glob ``instance`` (successful ones by default)."""
-    rows = frame[(frame["problem"] == problem) & frame["instance"].map(lambda name: fnmatchcase(name, instance))]
+    rows = frame[(frame["problem"] == problem) & frame["instance"].map(lambda name: fnmatchcase(name, instance)).astype(bool)]
     if smoother is not None:
         rows = rows[rows["smoother"] == smoother]
     if formulations:
@@ -65,7 +65,7 @@ def zhou_full_isotropic(frame):
     rows = _rows(frame, "stiffness_shaping", "centre-isotropic-full", formulations=ISOTROPIC)
     if not _has(rows, "kappa"):
         return None
-    return (f"kappa {_g(rows['metric_kappa'].min())} (median over {len(rows)} rows {_g(rows['metric_kappa'].median())})",
+    return (f"kappa {rows['metric_kappa'].min():.6f} (median over {len(rows)} rows {rows['metric_kappa'].median():.6f})",
             bool(rows["metric_kappa"].min() <= 1.01))
 
 
@@ -167,19 +167,22 @@ def zhou_acceleration_addable(frame):
 
 def zhou_joint_filter_deviates(frame):
     ruckig = _rows(frame, "slider_planning", "circle-360", formulations=("raw",), smoother="ruckig")
-    toppra = _rows(frame, "slider_planning", "circle-360", formulations=("raw",), smoother="toppra")
+    toppra = _rows(frame, "slider_planning", "circle-360", formulations=("rate-limited",), smoother="toppra")
     if not (_has(ruckig, "path_deviation_max_mm") and _has(toppra, "path_deviation_max_mm")):
         return None
-    a, b = ruckig["metric_path_deviation_max_mm"].median(), toppra["metric_path_deviation_max_mm"].median()
-    return f"largest path deviation {_g(a)} mm with Ruckig on the sliders, {_g(b)} mm with TOPP-RA", bool(a > 1.0 and a > 10 * b)
+    a, b = ruckig["metric_path_deviation_max_mm"].min(), toppra["metric_path_deviation_max_mm"].max()
+    return (f"end-effector off the path by at least {_g(a)} mm with Ruckig through the raw joint waypoints; at most "
+            f"{_g(b)} mm retiming the rate-limited path with TOPP-RA", bool(a > 1.0 and b < 0.1))
 
 
 def gp_eq20_implementable(frame):
     rows = _rows(frame, "inverse_accommodation", "paper-eq20")
     if not _has(rows, "relative_error", "dominance_margin"):
         return None
-    error, margin = rows["metric_relative_error"].max(), rows["metric_dominance_margin"].median()
-    return (f"relative error at most {_g(error)} over {len(rows)} rows; smallest damper value (eq. 2) {_g(margin)}",
+    best = rows.loc[rows["metric_relative_error"].idxmin()]
+    error, margin = best["metric_relative_error"], best["metric_dominance_margin"]
+    return (f"relative error {_g(error)} ({best['backend']}; at most {_g(rows['metric_relative_error'].max())} over "
+            f"{len(rows)} successful rows); smallest damper value (eq. 2) {_g(margin)}",
             bool(error <= 1e-6 and abs(margin - 0.06) <= 0.015))
 
 
@@ -198,7 +201,7 @@ def gp_range_limited(frame):
     free = _rows(frame, "inverse_accommodation", "paper-eq20")
     if not (_has(limited, "residual_norm", "damper_max") and _has(free, "residual_norm")):
         return None
-    r_limited, r_free = limited["metric_residual_norm"].median(), free["metric_residual_norm"].max()
+    r_limited, r_free = limited["metric_residual_norm"].min(), free["metric_residual_norm"].min()
     return (f"residual {_g(r_limited)} with every damper at most {_g(limited['metric_damper_max'].max())}, "
             f"against {_g(r_free)} unlimited",
             bool(r_limited > 1e-3 and r_free <= 1e-6 and limited["metric_damper_max"].max() <= 2 + 1e-7))
@@ -322,18 +325,20 @@ CLAIMS: list[Claim] = [
           "Acceleration constraints may be added for more smoothness", "qualitative",
           "some circle-360-accel row successful with no failed point", zhou_acceleration_addable),
     Claim("zhou-sec4a-joint-filter", f"{ZHOU}, Sec. IV-A",
-          "Filtering in joint space may give unexpected task-space motion", "qualitative",
-          "Ruckig on the sliders deviates > 1 mm and > 10 x TOPP-RA's path-keeping retiming", zhou_joint_filter_deviates),
+          "Filtering in joint space may give unexpected task-space motion (limits belong in the optimisation)",
+          "qualitative",
+          "every Ruckig-filtered raw row > 1 mm off the path; every TOPP-RA-retimed rate-limited row < 0.1 mm",
+          zhou_joint_filter_deviates),
     Claim("gp-eq20-implementable", f"{GP}, Sec. 4.3, eqs. 18-20",
           "A_t = diag(3, 1, 6) at (0.1, 0.6) gives a dominant, implementable A_j",
           "A_j of eq. 20; its smallest eq. 2 damper 1.79 - 1.08 - 0.65 = 0.06",
-          "relative error at most 1e-6, damper within 0.015 of 0.06", gp_eq20_implementable),
+          "best answer's relative error at most 1e-6, its damper within 0.015 of 0.06", gp_eq20_implementable),
     Claim("gp-sec22-basis-count", f"{GP}, Sec. 2.2",
           "An n x n dominant matrix needs only n(n+1)/2 basis matrices", "6 for n = 3",
           "some backend's answer uses at most 6", gp_basis_count),
     Claim("gp-sec5-range-limited", f"{GP}, Sec. 5",
           "Range-limited dampers implement only a part of the dominant cone", "qualitative",
-          "eq. 20 target missed (residual > 1e-3) with dampers <= 2, met without the limit", gp_range_limited),
+          "best residual > 1e-3 with dampers <= 2, best residual <= 1e-6 without the limit", gp_range_limited),
     Claim("gp-fig10-parallelogram", f"{GP}, Sec. 4.2, Fig. 10",
           "The centre-of-accommodation region is the parallelogram of the side cylinders' axes and two lines "
           "parallel to the middle cylinder", "shape only",

@@ -18,6 +18,7 @@ worker is tried on 4 workers before its row says ``crashed``.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import logging
 import os
@@ -137,7 +138,7 @@ def run_dask(cases: list[dict], store: RunStore, client, plugins: list[str] | No
             time.sleep(0.2)
             continue
         waiting_since = None
-        with contextlib.suppress(TimeoutError):
+        with contextlib.suppress(TimeoutError, asyncio.TimeoutError):  # distinct before Python 3.11
             wait(list(running), timeout=1.0, return_when="FIRST_COMPLETED")
         for future in [f for f in running if f.done()]:
             address, case = running.pop(future)

@@ -35,6 +35,10 @@ def _fmt(value, digits: int = 4) -> str:
     return str(value)
 
 
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 def backend_table(frame: pd.DataFrame, name: str) -> Table:
     rows = []
     for (backend, settings), group in frame.groupby(["backend", "settings"], sort=True):
@@ -212,7 +216,7 @@ def environment_table(info: dict) -> Table:
 def history_blocks(history: pd.DataFrame, out_dir: Path) -> list:
     """Trend of solve time and success per backend across the runs of the history table."""
     blocks = [Heading(2, "History"),
-              Text(f"{history['run_id'].nunique()} runs of suite {history['suite'].iloc[0]} in the history table, "
+              Text(f"{_count(history['run_id'].nunique(), 'run')} of suite {history['suite'].iloc[0]} in the history table, "
                    "oldest first; each point is labelled with its commit.")]
     runs = history.drop_duplicates("run_id")[["run_id", "started_utc", "git_commit", "git_dirty"]]
     blocks.append(document.table("history-runs", ["run", "started (UTC)", "commit"],

@@ -164,12 +164,21 @@ def load_instance_file(path: str | Path) -> list[Instance]:
         )
     problem = get_problem(name)
     validate(doc, problem.SCHEMA, path)
-    instances = problem.expand(doc, str(path))
+    instances = problem.expand(doc, source_name(path))
     names = [inst.name for inst in instances]
     duplicate = next((n for n in names if names.count(n) > 1), None)
     if duplicate is not None:
         raise InputError(f"{path}: instance: name {duplicate!r} is used twice; expected unique names")
     return instances
+
+
+def source_name(path: Path) -> str:
+    """How rows and messages name an instance file: a bundled one as ``problems/<file>``
+    (the same on every machine), any other as it was given."""
+    try:
+        return str(Path("problems") / path.resolve().relative_to(INSTANCE_DIR.resolve()))
+    except ValueError:
+        return str(path)
 
 
 def bundled_instance_files() -> list[Path]:

@@ -39,3 +39,13 @@ def test_performance_profiles():
     profiles = performance_profiles(frame(), taus)
     assert profiles["a"].tolist() == pytest.approx([2 / 3, 1.0, 1.0])
     assert profiles["b"].tolist() == pytest.approx([1 / 3, 2 / 3, 2 / 3])  # the failure never counts
+
+
+def test_rows_that_were_not_attempted_do_not_count():
+    extra = frame()
+    skipped = extra[extra.backend == "a"].assign(smoother="ruckig", status="skipped", verified=False, success=False,
+                                                 solve_time_s=float("nan"))
+    missing = extra[extra.backend == "a"].assign(backend="c", status="unavailable", verified=False, success=False)
+    table = aggregate_table(pd.concat([extra, skipped, missing], ignore_index=True)).set_index("backend")
+    assert set(table.index) == {"a", "b"}
+    assert table.loc["a", "rows"] == 3 and table.loc["a", "success_rate"] == 1.0

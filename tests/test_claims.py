@@ -1,0 +1,35 @@
+"""The claims table: a verdict follows the rule on the rows, and no rows means 'not run'."""
+
+import pandas as pd
+
+from benchmarks.claims import CLAIMS, claims_table
+
+
+def verdicts(frame):
+    table = claims_table(frame).frame.set_index("claim")
+    return table["reproduced"].to_dict(), table["suite value"].to_dict()
+
+
+def impulse_rows(final_error, dead_zone=3e-6):
+    base = dict(problem="impulse_scheduling", instance="paper-step", formulation="closed-loop", smoother="none",
+                settings="default", repeat=0, status="optimal", verified=True, success=True)
+    return pd.DataFrame([dict(base, backend="limit-cycle-offset", metric_final_error=final_error,
+                              metric_dead_zone=dead_zone, metric_improvement_vs_pid_impulse=4.2)])
+
+
+def test_claims_without_rows_are_not_run():
+    frame = impulse_rows(1e-6).iloc[0:0]
+    result, _ = verdicts(frame)
+    assert len(result) == len(CLAIMS) == len({c.key for c in CLAIMS})
+    model_only = {"gp-sec41-area-ratio"}
+    assert {k for k, v in result.items() if v != "not run"} == model_only
+    assert result["gp-sec41-area-ratio"] == "yes"
+
+
+def test_a_verdict_follows_its_rule():
+    inside, _ = verdicts(impulse_rows(1.4e-6))  # half the dead zone is 1.5e-6
+    outside, values = verdicts(impulse_rows(1.6e-6))
+    assert inside["vd-eq12-steady-state"] == "yes" and outside["vd-eq12-steady-state"] == "no"
+    assert "1.067 x dead zone/2" in values["vd-eq12-steady-state"]
+    assert inside["vd-sec34-factor-4"] == "yes"
+    assert inside["vd-fig7-limit-cycle"] == "not run"  # no pid-impulse row
