@@ -37,6 +37,9 @@ TIMEOUT_TOPIC = "ocsuite-timeout"
 LOCAL_CLUSTER_CONFIG = {
     "distributed.scheduler.allowed-failures": 0,
     "distributed.worker.daemon": False,
+    # the workers' statistical profiler and GIL monitor sample from threads beside the task:
+    # they take the GIL and CPU time from the solves being timed
+    "distributed.worker.profile.enabled": False,
     "distributed.admin.system-monitor.gil.enabled": False,
 }
 _worker_cache = None

@@ -108,7 +108,8 @@ def slider_planning_table(frame: pd.DataFrame) -> list:
 def region_table(frame: pd.DataFrame) -> list:
     """Fig. 10: what the paper says of the region against what the suite finds."""
     rows = []
-    for _, r in frame[frame.verified].sort_values(["instance", "backend"]).iterrows():
+    verified = frame[frame.verified].sort_values(["instance", "backend", "settings", "repeat"])
+    for _, r in verified.drop_duplicates(["instance", "backend"]).iterrows():  # its first settings and repeat
         rows.append([r.instance, r.backend,
                      "inside the band between the left and right cylinder axes",
                      f"{100 * r.metric_region_between_side_axes:.1f}% of region points inside the band (width {r.metric_side_axes_width:.4f})"])
