@@ -170,10 +170,9 @@ def _resume_plan(args: argparse.Namespace, argv: list[str]):
                                       ("--shard", args.shard)) if value]
     if given:
         raise InputError(f"--resume: expected no {given[0]} with it (the run directory fixes the cases)")
-    RunStore.open(args.resume)
+    store = RunStore.open(args.resume)
 
     def pending(workers: int):
-        store = RunStore.open(args.resume)
         done = store.done_case_ids()
         cases = [c for c in store.cases() if c["case_id"] not in done]
         resumed = store.run_info().get("resumed", [])
@@ -244,16 +243,13 @@ def _executor(args: argparse.Namespace):
         return
     from benchmarks import dask_executor
 
-    try:
-        client_context = dask_executor.connect(args.scheduler, args.jobs)
-        client = client_context.__enter__()
-    except OSError as err:
-        raise InputError(f"--scheduler: cannot reach a Dask scheduler at {args.scheduler} ({err})") from None
-    try:
+    with contextlib.ExitStack() as stack:
+        try:
+            client = stack.enter_context(dask_executor.connect(args.scheduler, args.jobs))
+        except OSError as err:
+            raise InputError(f"--scheduler: cannot reach a Dask scheduler at {args.scheduler} ({err})") from None
         yield dask_executor.worker_count(client), lambda cases, store, plugins, progress: dask_executor.run_dask(
             cases, store, client, plugins=plugins, progress=progress)
-    finally:
-        client_context.__exit__(None, None, None)
 
 
 def _shard(value: str | None) -> tuple[int, int] | None:

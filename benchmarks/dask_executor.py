@@ -31,7 +31,6 @@ from benchmarks.runner import CaseQueue, RunStats, affinity_key, c_output_to
 from benchmarks.store import RunStore
 from benchmarks.worker import base_row
 
-log = logging.getLogger("ocsuite")
 
 TIMEOUT_TOPIC = "ocsuite-timeout"
 LOCAL_CLUSTER_CONFIG = {
@@ -151,12 +150,7 @@ def run_dask(cases: list[dict], store: RunStore, client, plugins: list[str] | No
                 row = _failed_row(client, case, err)
                 groups.pop(address, None)  # a restarted worker comes back under a new address
             future.release()
-            store.append(row)
-            stats.cases += 1
-            stats.statuses[row["status"]] = stats.statuses.get(row["status"], 0) + 1
-            log.info("%s: %s (solve %.3g s)", row["case_id"], row["status"], row.get("solve_time_s") or float("nan"))
-            if progress:
-                progress(row)
+            stats.record(row, store, progress)
     return stats
 
 

@@ -115,6 +115,15 @@ class RunStats:
     overhead_s: list[float] = field(default_factory=list)
     statuses: dict = field(default_factory=dict)
 
+    def record(self, row: dict, store: RunStore, progress: Callable[[dict], None] | None) -> None:
+        """Store a finished case's row, count it, log it and report it to the progress bar."""
+        store.append(row)
+        self.cases += 1
+        self.statuses[row["status"]] = self.statuses.get(row["status"], 0) + 1
+        log.info("%s: %s (solve %.3g s)", row["case_id"], row["status"], row.get("solve_time_s") or float("nan"))
+        if progress:
+            progress(row)
+
 
 class CaseQueue:
     """Pending cases grouped by affinity key, in plan order.
@@ -171,16 +180,11 @@ def run_local(cases: list[dict], store: RunStore, jobs: int = 1, plugins: list[s
     workers = [_Worker(ctx, plugins, output) for _ in range(max(1, min(jobs, len(cases))))]
 
     def finish(worker: _Worker, row: dict) -> None:
-        store.append(row)
-        stats.cases += 1
-        stats.statuses[row["status"]] = stats.statuses.get(row["status"], 0) + 1
         elapsed = time.perf_counter() - worker.sent_at
         if row.get("wall_time_s") is not None and row["status"] not in ("timeout", "crashed"):
             stats.overhead_s.append(elapsed - row["wall_time_s"])
-        log.info("%s: %s (solve %.3g s)", row["case_id"], row["status"], row.get("solve_time_s") or float("nan"))
         worker.case = None
-        if progress:
-            progress(row)
+        stats.record(row, store, progress)
 
     def failed_row(worker: _Worker, status: str, message: str) -> dict:
         row = base_row(worker.case)
