@@ -7,9 +7,15 @@ over the rows each backend attempted (not ``unavailable`` or ``skipped`` ones).
   shift of 1 ms (the solves here take 0.01 ms to seconds: the shift keeps the fastest
   ones from dominating the mean), each failed row charged its case's time limit, and the
   ratio to the best backend;
-- Dolan-More performance profiles: for every backend the share of cases (instance,
-  formulation, smoother, repeat) it solves within a factor tau of the fastest backend
-  on that case; failures never count.
+- Dolan-More performance profiles, per settings profile: a case is every key column but
+  the backend (problem, instance, formulation, settings, smoother); its repeats are
+  reduced to their median solve time first, a failed repeat counting as infinitely
+  slow (so a case most of whose repeats fail is a failure, charged infinity as Dolan
+  and More do). For every backend, the share of the cases it attempted whose time is
+  within tau times the fastest backend's on that case. A backend is judged on the cases
+  it was run on (the suites leave slow pairs out of some instances), so every share is
+  in [0, 1] and the share at tau = 1 is the share of its cases it wins (ties count for
+  every tied backend).
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ import pandas as pd
 SHIFT_S = 1e-3
 # rows that are no attempt of the backend: it is not installed, or the smoother had nothing to do
 NOT_ATTEMPTED = ("unavailable", "skipped")
-CASE = ["instance", "formulation", "smoother", "repeat"]
+PROFILE_CASE = ["problem", "instance", "formulation", "settings", "smoother"]
 
 
 def shifted_geometric_mean(times, shift: float = SHIFT_S) -> float:
@@ -50,17 +56,31 @@ def aggregate_table(frame: pd.DataFrame) -> pd.DataFrame:
     return table
 
 
-def performance_profiles(frame: pd.DataFrame, taus: np.ndarray) -> dict[str, np.ndarray]:
-    """backend -> share of cases solved within tau x the best backend's time, per tau."""
+def case_times(frame: pd.DataFrame) -> pd.DataFrame:
+    """Per case and backend (attempted rows only): the median over repeats of the solve
+    time, a failed repeat counting as infinity."""
     frame = frame[~frame["status"].isin(NOT_ATTEMPTED)]
-    ok = frame[frame["success"]]
-    if ok.empty:
-        return {}
-    best = ok.groupby(CASE)["solve_time_s"].min().rename("best")
-    cases = frame.groupby(CASE).ngroups
-    out = {}
-    for backend, g in frame.groupby("backend", sort=True):
-        solved = g[g["success"]].join(best, on=CASE)
-        ratios = (solved["solve_time_s"] / solved["best"]).to_numpy()
-        out[backend] = np.array([np.sum(ratios <= tau) / cases for tau in taus])
-    return out
+    times = frame["solve_time_s"].where(frame["success"], np.inf).fillna(np.inf)
+    keys = [c for c in PROFILE_CASE if c in frame] + ["backend"]
+    return times.groupby([frame[c] for c in keys], sort=True).median().rename("time").reset_index()
+
+
+def performance_profiles(frame: pd.DataFrame, taus: np.ndarray) -> pd.DataFrame:
+    """Columns settings, backend, tau, share: the Dolan-More profile of each backend
+    within each settings profile (see the module's docstring)."""
+    times = case_times(frame)
+    columns = ["settings", "backend", "tau", "share"]
+    if times.empty:
+        return pd.DataFrame(columns=columns)
+    case = [c for c in PROFILE_CASE if c in times]
+    best = times.groupby(case)["time"].transform("min")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(np.isfinite(times["time"]), times["time"] / best, np.inf)
+    ratio = np.where((times["time"] == best) & np.isfinite(best), 1.0, ratio)  # ties and zero times
+    times = times.assign(ratio=ratio)
+    parts = []
+    for (settings, backend), g in times.groupby(["settings", "backend"], sort=True):
+        r = np.sort(g["ratio"].to_numpy())
+        share = np.searchsorted(r, np.asarray(taus, dtype=float), side="right") / len(r)
+        parts.append(pd.DataFrame({"settings": settings, "backend": backend, "tau": taus, "share": share}))
+    return pd.concat(parts, ignore_index=True)[columns]

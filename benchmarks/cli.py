@@ -53,11 +53,15 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--timeout", type=float, help="per-case time limit in seconds (overrides the suite)")
     run.add_argument("--out", type=Path, help=f"run directory (default {DEFAULT_RESULTS}/<run_id>)")
     run.add_argument("--resume", type=Path, metavar="DIR", help="finish the run in DIR: run only its missing cases")
-    run.add_argument("--shard", metavar="K/N", help="run only the K-th of N deterministic slices of the case matrix")
+    run.add_argument("--shard", metavar="K/N", help="run only the K-th of N slices of the case matrix (whole solver groups, balanced)")
+    run.add_argument("--shard-costs", type=Path, metavar="RUN_DIR",
+                     help="balance the --shard slices by the case times of this earlier run (default: case counts)")
 
     merge = sub.add_parser("merge", help="join the run directories of shards into one run directory")
     merge.add_argument("out", type=Path, help="the merged run directory (must not exist)")
     merge.add_argument("shards", type=Path, nargs="+", help="run directories of the shards")
+    merge.add_argument("--allow-incomplete", action="store_true",
+                       help="merge shards with cases not yet run (the merged run is marked incomplete)")
 
     compare = sub.add_parser("compare", help="compare two stored runs; exit 1 on a regression")
     compare.add_argument("base", type=Path)
@@ -140,6 +144,7 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
             stats = execute(cases, store, store.run_info().get("plugins", []), update)
         finally:
             store.close()
+            store.record_completeness()
             if bar is not None:
                 bar.close()
             handler.close()
@@ -155,7 +160,7 @@ def _append_history_when_complete(store) -> None:
     from benchmarks.history import append_history
 
     info = store.run_info()
-    if info.get("history") and not info.get("shard") and store.done_case_ids() >= {c["case_id"] for c in store.cases()}:
+    if info.get("history") and not info.get("shard") and info.get("complete"):
         append_history(store.dir)
 
 
@@ -167,7 +172,7 @@ def _resume_plan(args: argparse.Namespace, argv: list[str]):
                                       ("--problem", args.problem), ("--instance", args.instance), ("--backend", args.backend),
                                       ("--settings", args.settings), ("--smoother", args.smoother),
                                       ("--repeats", args.repeats), ("--timeout", args.timeout),
-                                      ("--shard", args.shard)) if value]
+                                      ("--shard", args.shard), ("--shard-costs", args.shard_costs)) if value]
     if given:
         raise InputError(f"--resume: expected no {given[0]} with it (the run directory fixes the cases)")
     store = RunStore.open(args.resume)
@@ -205,11 +210,15 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
     plan = (plan_problem_files(args.problem_file, sel) if args.problem_file
             else plan_suite(args.suite or DEFAULT_SUITE, sel))
     shard = _shard(args.shard)
+    if args.shard_costs is not None and shard is None:
+        raise InputError("--shard-costs: expected --shard K/N with it")
     if shard is not None:
-        k, n = shard
-        plan.cases = [c for index, c in enumerate(plan.cases) if index % n == k - 1]
+        from benchmarks.suite import shard_cases
+
+        costs = _case_costs(args.shard_costs) if args.shard_costs is not None else None
+        plan.cases = shard_cases(plan.cases, *shard, costs=costs)
         if not plan.cases:
-            raise InputError(f"--shard: slice {args.shard} of this matrix is empty")
+            raise InputError(f"--shard: slice {args.shard} of this matrix is empty (it has fewer solver groups than slices)")
     run_id = environment.new_run_id()
     out = args.out or DEFAULT_RESULTS / run_id
     RunStore.check_new(out)
@@ -221,6 +230,8 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
         info["threads"] = environment.pin_threads()
         info["plugins"] = solvers.plugins()
         info["shard"] = args.shard
+        if args.shard_costs is not None:
+            info["shard_costs"] = str(args.shard_costs)
         info["history"] = plan.history
         if args.scheduler:
             info["scheduler"] = args.scheduler
@@ -252,6 +263,15 @@ def _executor(args: argparse.Namespace):
             cases, store, client, plugins=plugins, progress=progress)
 
 
+def _case_costs(run_dir: Path) -> dict[str, float]:
+    """case id -> wall time of that case in an earlier run (for balancing shards)."""
+    from benchmarks.store import load_results
+
+    frame, _ = load_results(run_dir)
+    times = frame[["case_id", "wall_time_s"]].dropna()
+    return dict(zip(times["case_id"], times["wall_time_s"].astype(float)))
+
+
 def _shard(value: str | None) -> tuple[int, int] | None:
     if value is None:
         return None
@@ -268,10 +288,13 @@ def cmd_merge(args: argparse.Namespace) -> int:
     from benchmarks.report import write_report
     from benchmarks.store import merge_runs
 
-    store = merge_runs(args.out, args.shards)
+    store = merge_runs(args.out, args.shards, allow_incomplete=args.allow_incomplete)
     _append_history_when_complete(store)
     report = write_report(store.dir)
-    print(f"{store.dir}: {len(store.done_case_ids())} cases from {len(args.shards)} shards; report {report}")
+    info = store.run_info()
+    state = "complete" if info["complete"] else "incomplete"
+    print(f"{store.dir}: {info['cases_done']} of {info['cases_planned']} cases from {len(args.shards)} shards "
+          f"({state}); report {report}")
     return 0
 
 

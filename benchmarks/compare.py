@@ -1,11 +1,15 @@
 """Compare two stored runs case by case (in the spirit of asv's ``compare``).
 
 Cases are matched on (problem, instance, formulation, backend, settings, smoother); the
-repeats of a case are its samples. A case regresses when:
+repeats of a case are its samples. A case whose ``formulation_version`` differs between
+the runs (its instance data or its problem's formulation changed) is listed as
+"formulation changed" and not compared further: a different problem is no regression.
+Otherwise a case regresses when:
 
-- ``time``: its median solve time grew by more than ``factor`` (default 1.25) and, with
-  at least 3 repeats on each side, a one-sided Mann-Whitney rank test says so at
-  ``alpha`` (default 0.05); cases whose medians are both below ``min_time_s`` (default
+- ``time``: its median solve time grew by more than ``factor`` (default 1.25) and a
+  one-sided Mann-Whitney rank test says so at ``alpha`` (default 0.05); that needs at
+  least 3 repeats on each side, and a case with fewer is listed as "time not tested",
+  never as a regression; cases whose medians are both below ``min_time_s`` (default
   1 ms) are not timed, as their differences are noise on these machines;
 - ``success``: it succeeded in the base run and not in the new one;
 - ``objective``: among rows that succeeded in both, the new objective is worse (in the
@@ -14,7 +18,8 @@ repeats of a case are its samples. A case regresses when:
 - ``status``: its set of statuses changed to include one the base run did not have;
 - ``missing``: it is in the base run and not in the new one.
 
-Gained successes, speed-ups and new cases are reported but never fail.
+Gained successes, speed-ups (confirmed by the same rank test) and new cases are
+reported but never fail.
 """
 
 from __future__ import annotations
@@ -46,23 +51,40 @@ class Thresholds:
 class Comparison:
     regressions: list[dict] = field(default_factory=list)
     improvements: list[dict] = field(default_factory=list)
+    changed: list[dict] = field(default_factory=list)  # formulation changed: not compared
+    untimed: list[dict] = field(default_factory=list)  # too few repeats for the rank test
     new_cases: int = 0
     matched: int = 0
 
 
-def _time_regression(base: pd.Series, new: pd.Series, t: Thresholds) -> tuple[bool, float, float | None]:
+MIN_REPEATS = 3  # a side, for the rank test: with 3 a side the smallest p is exactly 0.05
+
+
+def _time_verdict(base: pd.Series, new: pd.Series, t: Thresholds) -> tuple[str, float, float | None]:
+    """("slower" | "faster" | "same" | "untested" | "untimed", median ratio, p-value)."""
     base, new = base.dropna(), new.dropna()
     if base.empty or new.empty:
-        return False, float("nan"), None
+        return "untimed", float("nan"), None
     ratio = float(new.median() / base.median()) if base.median() > 0 else float("inf")
-    if max(base.median(), new.median()) < t.min_time_s or ratio <= t.factor:
-        return False, ratio, None
-    if len(base) >= 3 and len(new) >= 3:
-        from scipy.stats import mannwhitneyu
+    if max(base.median(), new.median()) < t.min_time_s:
+        return "untimed", ratio, None
+    if len(base) < MIN_REPEATS or len(new) < MIN_REPEATS:
+        return "untested", ratio, None
+    from scipy.stats import mannwhitneyu
 
+    if ratio > t.factor:
         p = float(mannwhitneyu(new, base, alternative="greater").pvalue)
-        return p <= t.alpha, ratio, p  # with 3 repeats a side the smallest p is exactly 0.05
-    return True, ratio, None
+        return ("slower" if p <= t.alpha else "same"), ratio, p
+    if ratio < 1.0 / t.factor:
+        p = float(mannwhitneyu(new, base, alternative="less").pvalue)
+        return ("faster" if p <= t.alpha else "same"), ratio, p
+    return "same", ratio, None
+
+
+def _versions(frame: pd.DataFrame) -> set:
+    if "formulation_version" not in frame:
+        return set()
+    return set(frame["formulation_version"].dropna())
 
 
 def compare(base_dir: Path, new_dir: Path, t: Thresholds) -> Comparison:
@@ -79,12 +101,21 @@ def compare(base_dir: Path, new_dir: Path, t: Thresholds) -> Comparison:
             out.regressions.append({"case": case, "check": "missing", "detail": "not in the new run"})
             continue
         out.matched += 1
-        slower, ratio, p = _time_regression(b["solve_time_s"], n["solve_time_s"], t)
-        if slower:
-            detail = f"median solve time x{ratio:.2f} ({b['solve_time_s'].median():.3g} s -> {n['solve_time_s'].median():.3g} s)"
-            out.regressions.append({"case": case, "check": "time", "detail": detail + (f", rank test p = {p:.3g}" if p is not None else ", too few repeats for a rank test")})
-        elif np.isfinite(ratio) and ratio < 1.0 / t.factor and min(b["solve_time_s"].median(), n["solve_time_s"].median()) >= t.min_time_s:
-            out.improvements.append({"case": case, "check": "time", "detail": f"median solve time x{ratio:.2f}"})
+        old_versions, new_versions = _versions(b), _versions(n)
+        if old_versions and new_versions and old_versions != new_versions:
+            out.changed.append({"case": case, "detail": f"formulation version {', '.join(sorted(old_versions))} -> "
+                                                         f"{', '.join(sorted(new_versions))}"})
+            continue
+        verdict, ratio, p = _time_verdict(b["solve_time_s"], n["solve_time_s"], t)
+        medians = f"({b['solve_time_s'].median():.3g} s -> {n['solve_time_s'].median():.3g} s)"
+        if verdict == "slower":
+            out.regressions.append({"case": case, "check": "time",
+                                    "detail": f"median solve time x{ratio:.2f} {medians}, rank test p = {p:.3g}"})
+        elif verdict == "faster":
+            out.improvements.append({"case": case, "check": "time", "detail": f"median solve time x{ratio:.2f}, rank test p = {p:.3g}"})
+        elif verdict == "untested":
+            out.untimed.append({"case": case, "detail": f"median solve time x{ratio:.2f} {medians}; "
+                                                        f"{len(b)} and {len(n)} repeats, {MIN_REPEATS} a side needed"})
         if b["success"].any() and not n["success"].any():
             out.regressions.append({"case": case, "check": "success", "detail": f"success lost (now {', '.join(sorted(set(n['status'])))})"})
         elif n["success"].any() and not b["success"].any():
@@ -108,16 +139,24 @@ def compare(base_dir: Path, new_dir: Path, t: Thresholds) -> Comparison:
 def summary_blocks(result: Comparison, t: Thresholds, level: int = 2) -> list:
     """The comparison as report blocks: the thresholds, the regressions, the improvements."""
     failing = [r for r in result.regressions if not r.get("ignored")]
+    listed = [r for r in result.regressions if not r.get("ignored")] + [r for r in result.regressions if r.get("ignored")]
     return [
         Text(f"{result.matched} cases matched, {result.new_cases} new; thresholds: time x{t.factor:g} "
-             f"(rank test at {t.alpha:g} with 3+ repeats, medians under {t.min_time_s:g} s not timed), "
+             f"(rank test at {t.alpha:g}, {MIN_REPEATS}+ repeats a side, medians under {t.min_time_s:g} s not timed), "
              f"objective rtol {t.objective_rtol:g}; failing checks: {', '.join(t.fail_on)}."),
-        Heading(level, f"Regressions ({len(failing)})"),
+        Heading(level, f"Regressions ({len(failing)} failing, {len(listed) - len(failing)} not failing)"),
         document.table("compare-regressions", ["case", "check", "detail", "fails the run"],
-                       [[r["case"], r["check"], r["detail"], "no" if r.get("ignored") else "yes"] for r in result.regressions]),
+                       [[r["case"], r["check"], r["detail"], "no" if r.get("ignored") else "yes"] for r in listed]),
         Heading(level, f"Improvements ({len(result.improvements)})"),
         document.table("compare-improvements", ["case", "check", "detail"],
                        [[r["case"], r["check"], r["detail"]] for r in result.improvements]),
+        Heading(level, f"Formulation changed ({len(result.changed)})"),
+        Text("Cases whose formulation version differs (instance data or the problem's formulation changed): "
+             "not compared, never a regression."),
+        document.table("compare-formulation-changed", ["case", "detail"], [[r["case"], r["detail"]] for r in result.changed]),
+        Heading(level, f"Time not tested ({len(result.untimed)})"),
+        Text(f"Cases with fewer than {MIN_REPEATS} repeats on a side: their solve times are listed, never judged."),
+        document.table("compare-time-not-tested", ["case", "detail"], [[r["case"], r["detail"]] for r in result.untimed]),
     ]
 
 

@@ -27,9 +27,9 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from benchmarks.runner import CaseQueue, RunStats, affinity_key, c_output_to
+from benchmarks.runner import CaseQueue, RunStats, c_output_to
 from benchmarks.store import RunStore
-from benchmarks.worker import base_row
+from benchmarks.worker import base_row, group_key
 
 
 TIMEOUT_TOPIC = "ocsuite-timeout"
@@ -101,7 +101,7 @@ def run_dask(cases: list[dict], store: RunStore, client, plugins: list[str] | No
              progress: Callable[[dict], None] | None = None, worker_wait_s: float = 120.0) -> RunStats:
     """Run ``cases`` as tasks on ``client``'s cluster, appending each row to ``store``.
 
-    As the local executor does, each worker runs whole affinity groups in plan order
+    As the local executor does, each worker runs whole solver groups in plan order
     (:class:`benchmarks.runner.CaseQueue`), one case in flight per worker: the next case
     of a worker's group is sent to that worker when its previous case is back. So a
     worker that dies takes only its own case with it, and every built solver sees the
@@ -128,7 +128,7 @@ def run_dask(cases: list[dict], store: RunStore, client, plugins: list[str] | No
             case = queue.take(groups[address], held)
             if case is None:
                 continue
-            groups[address] = affinity_key(case)
+            groups[address] = group_key(case)
             future = client.submit(run_case_task, case, plugins, output, key=f"ocsuite-case-{count}", pure=False,
                                    workers=[address], allow_other_workers=True)
             count += 1

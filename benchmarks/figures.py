@@ -290,27 +290,29 @@ def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> lis
 FIGURES["impulse_scheduling"] = impulse_scheduling
 
 
-def performance_profile(frame: pd.DataFrame, problem: str, out_dir: Path) -> tuple[str, Path] | None:
-    """Dolan-More performance profile of one problem's backends."""
-    from benchmarks.aggregates import performance_profiles
+PROFILE_TAUS = np.logspace(0, 3, 121)
 
-    taus = np.logspace(0, 3, 200)
-    profiles = performance_profiles(frame[frame.problem == problem], taus)
-    if len(profiles) < 2:
+
+def performance_profile(profile: pd.DataFrame, problem: str, out_dir: Path) -> tuple[str, Path] | None:
+    """Dolan-More performance profiles of one problem's backends, one panel per settings
+    profile (``profile``: the table of :func:`benchmarks.aggregates.performance_profiles`)."""
+    if profile.empty or profile["backend"].nunique() < 2:
         return None
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6, 3.8))
-    for backend, share in profiles.items():
-        ax.step(taus, share, where="post", label=backend, lw=1)
-    ax.set_xscale("log")
-    ax.set_ylim(0, 1.02)
-    ax.set_xlabel("tau (solve time over the fastest backend's, per case)")
-    ax.set_ylabel("share of cases solved")
-    ax.set_title(f"{problem}: performance profile", fontsize=9)
-    ax.legend(fontsize=6, ncol=2)
+    settings = sorted(profile["settings"].unique())
+    fig, axes = plt.subplots(1, len(settings), figsize=(6 * len(settings), 3.8), sharey=True, squeeze=False)
+    for ax, name in zip(axes[0], settings):
+        for backend, g in profile[profile["settings"] == name].groupby("backend", sort=True):
+            ax.step(g["tau"], g["share"], where="post", label=backend, lw=1)
+        ax.set_xscale("log")
+        ax.set_ylim(0, 1.02)
+        ax.set_xlabel("tau (median solve time over the fastest backend's, per case)")
+        ax.set_title(f"{problem}: performance profile ({name})", fontsize=9)
+        ax.legend(fontsize=6, ncol=2)
+    axes[0][0].set_ylabel("share of its cases solved")
     path = Path(out_dir) / f"{problem}_profile.png"
     _save(plt, fig, path)
-    return (f"{problem}: performance profile (Dolan-More)", path)
+    return (f"{problem}: performance profile (Dolan-More) per settings profile", path)
 
 
 def commit_label(commit, dirty) -> str:

@@ -18,9 +18,9 @@ from pathlib import Path
 import pandas as pd
 
 from benchmarks import document
-from benchmarks.aggregates import aggregate_table
+from benchmarks.aggregates import aggregate_table, performance_profiles
 from benchmarks.document import Figure, Heading, Table, Text
-from benchmarks.figures import FIGURES, commit_label, performance_profile, trend
+from benchmarks.figures import FIGURES, PROFILE_TAUS, commit_label, performance_profile, trend
 from benchmarks.history import read_history
 from benchmarks.store import load_results
 from problems.errors import InputError
@@ -279,12 +279,17 @@ def write_report(run_dir: Path, out: Path | None = None, base: Path | None = Non
     out_dir.mkdir(parents=True, exist_ok=True)
     figures = {problem: draw(frame, Path(run_dir), out_dir)
                for problem, draw in FIGURES.items() if problem in set(frame["problem"])}
-    for problem in sorted(set(frame["problem"])):
-        profile = performance_profile(frame, problem, out_dir)
-        if profile is not None:
-            figures.setdefault(problem, []).append(profile)
+    profiles = {problem: performance_profiles(frame[frame["problem"] == problem], PROFILE_TAUS)
+                for problem in sorted(set(frame["problem"]))}
+    for problem, profile in profiles.items():
+        figure = performance_profile(profile, problem, out_dir)
+        if figure is not None:
+            figures.setdefault(problem, []).append(figure)
     blocks = blocks_of(frame, info, figures, history, out_dir, base, Path(run_dir))
     document.write_tables(blocks, out_dir / "tables")
+    for problem, profile in profiles.items():  # the data of each profile figure
+        if len(profile):
+            profile.to_csv(out_dir / "tables" / f"{problem}_performance_profile.csv", index=False, float_format="%.6g")
     title = f"ocsuite: run {info.get('run_id', '?')}, suite {info.get('suite', '?')}"
     (out_dir / "report.html").write_text(document.to_html(blocks, title))
     path = out_dir / "report.md"

@@ -3,7 +3,8 @@
 A worker that does not answer within the case's ``timeout_s`` is killed and replaced
 (row status ``timeout``); a worker that dies (a segfault, an abort) gives a
 ``crashed`` row; the run goes on either way. Cases that share a built solver are
-sent to the same worker where possible, so build and warm-up happen once.
+one solver group (:func:`benchmarks.worker.group_key`): a group runs on one worker in
+plan order, so build and warm-up happen once per group.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from pathlib import Path
 from typing import Callable
 
 from benchmarks.store import RunStore
-from benchmarks.worker import base_row
+from benchmarks.worker import base_row, group_key
 
 log = logging.getLogger("ocsuite")
 
@@ -71,12 +72,6 @@ def _worker_main(conn, plugins: list[str], output_path: str | None) -> None:
         conn.send(run_case(case, cache))
 
 
-def affinity_key(case: dict) -> tuple:
-    """Cases with equal keys most likely share one built solver."""
-    return (case["problem"], case["instance"]["source"], case["formulation"],
-            case["backend"], case["settings"])
-
-
 class _Worker:
     def __init__(self, ctx, plugins: list[str], output_path: str | None):
         self.conn, child = ctx.Pipe()
@@ -88,7 +83,7 @@ class _Worker:
         self.key: tuple | None = None
 
     def send(self, case: dict) -> None:
-        self.case, self.sent_at, self.key = case, time.perf_counter(), affinity_key(case)
+        self.case, self.sent_at, self.key = case, time.perf_counter(), group_key(case)
         self.conn.send(case)
 
     def kill(self) -> None:
@@ -126,7 +121,7 @@ class RunStats:
 
 
 class CaseQueue:
-    """Pending cases grouped by affinity key, in plan order.
+    """Pending cases grouped by solver group, in plan order.
 
     A worker keeps the group it started until the group is done, and a group is never
     split between workers. So every built solver sees the same cases in the same order
@@ -138,7 +133,7 @@ class CaseQueue:
     def __init__(self, cases: list[dict]):
         self.groups: OrderedDict[tuple, deque] = OrderedDict()
         for case in cases:
-            self.groups.setdefault(affinity_key(case), deque()).append(case)
+            self.groups.setdefault(group_key(case), deque()).append(case)
 
     def __bool__(self) -> bool:
         return bool(self.groups)

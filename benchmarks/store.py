@@ -124,6 +124,14 @@ class RunStore:
         info.update(changes)
         write_json_atomic(self.dir / "run.json", info)
 
+    def record_completeness(self) -> bool:
+        """Write into run.json how many planned cases have a row, and whether that is all."""
+        planned = {c["case_id"] for c in self.cases()}
+        done = self.done_case_ids() & planned
+        complete = done == planned
+        self.update_run_info(cases_planned=len(planned), cases_done=len(done), complete=complete)
+        return complete
+
     def _read_rows(self, truncate: bool = False) -> list[dict]:
         if not self.rows_path.exists():
             return []
@@ -205,17 +213,28 @@ def load_results(directory: Path) -> tuple[pd.DataFrame, dict]:
     return rows_to_frame(rows), store.run_info()
 
 
-def merge_runs(out: Path, shards: list[Path]) -> RunStore:
+def merge_runs(out: Path, shards: list[Path], allow_incomplete: bool = False) -> RunStore:
     """One run directory from the run directories of the shards of one matrix: their
-    suite hashes must agree and no case may appear twice. Arrays stored beside rows are
-    copied; ``run.json`` is the first shard's, with every shard's run id and command."""
+    suite hashes must agree, no case may appear twice, and every shard must have a row
+    for each of its cases (unless ``allow_incomplete``). Arrays stored beside rows are
+    copied; ``run.json`` is the first shard's, with every shard's run id and command,
+    and says whether the merge is complete (every slice of the matrix, every case run)."""
     import shutil
 
-    stores = [RunStore.open(Path(s)) for s in shards]
+    stores = []
+    for path in shards:
+        if not (Path(path) / "cases.json").is_file() or not (Path(path) / "run.json").is_file():
+            raise InputError(f"SHARD_DIR: {path} is not a run directory (no cases.json and run.json)")
+        stores.append(RunStore.open(Path(path)))
     infos = [s.run_info() for s in stores]
     hashes = {info.get("suite_hash") for info in infos}
     if len(hashes) != 1:
         raise InputError(f"{shards[0]}: the shards come from different suite files (suite_hash differs)")
+    for path, store in zip(shards, stores):
+        missing = len({c["case_id"] for c in store.cases()} - store.done_case_ids())
+        if missing and not allow_incomplete:
+            raise InputError(f"{path}: {missing} of its cases have no row yet (finish it with "
+                             f"ocsuite run --resume {path}, or merge with --allow-incomplete)")
     cases, rows, seen = [], [], set()
     for path, store in zip(shards, stores):
         for case in store.cases():
@@ -237,4 +256,6 @@ def merge_runs(out: Path, shards: list[Path]) -> RunStore:
     for row in rows:
         merged.append(row)
     merged.close()
+    if not merged.record_completeness() or not whole:
+        merged.update_run_info(complete=False, history=False)
     return merged

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import fnmatch
 import hashlib
+import json
 import zlib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -118,6 +119,15 @@ def case_id(problem: str, instance: str, formulation: str, backend: str, setting
     return f"{problem}|{instance}|{formulation}|{backend}|{settings}|{smoother}|{repeat}"
 
 
+def formulation_version(inst: Instance, formulation: str) -> str:
+    """A hash of what a case's formulation is made of: the problem, its
+    ``FORMULATION_VERSION``, the formulation's name and the instance's data. Two runs
+    whose rows share it solved the same problem; ``ocsuite compare`` keeps the others apart."""
+    doc = {"problem": inst.problem, "version": get_problem(inst.problem).FORMULATION_VERSION,
+           "formulation": formulation, "data": inst.data}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
+
+
 def _seed(base: int, cid: str) -> int:
     return (zlib.crc32(cid.encode()) ^ base) & 0x7FFFFFFF
 
@@ -158,6 +168,7 @@ def expand_entry(problem_path: Path, instances: list[Instance], entry: dict, sel
                 continue
             kinds = problem.formulation_kind(formulation)
             kinds = {kinds} if isinstance(kinds, str) else set(kinds)
+            version = formulation_version(inst, formulation)
             for backend in backend_names:
                 if not kinds & set(solvers.get_backend(backend).kinds):
                     continue
@@ -172,8 +183,35 @@ def expand_entry(problem_path: Path, instances: list[Instance], entry: dict, sel
                                 "instance": asdict(inst), "formulation": formulation,
                                 "backend": backend, "settings": setting, "smoother": smoother,
                                 "repeat": repeat, "seed": _seed(seed, cid), "timeout_s": timeout_s,
+                                "formulation_version": version,
                             })
     return cases
+
+
+def shard_cases(cases: list[dict], k: int, n: int, costs: dict[str, float] | None = None) -> list[dict]:
+    """The k-th of n slices of a case matrix, in plan order. A slice holds whole solver
+    groups (a group is never split, so every slice builds and warms up the same solvers
+    as the full run); groups go, largest expected cost first, to the slice with the least
+    cost so far. A group's cost is its case count, or with ``costs`` (case id -> seconds,
+    from a previous run) the sum of its cases' times, a case without one costing the
+    median of the others."""
+    from benchmarks.worker import group_key
+
+    groups: dict[tuple, list[dict]] = {}
+    for case in cases:
+        groups.setdefault(group_key(case), []).append(case)
+    known = sorted(costs.values()) if costs else []
+    fallback = known[len(known) // 2] if known else 1.0
+    cost = {key: sum((costs or {}).get(c["case_id"], fallback) if costs else 1.0 for c in members)
+            for key, members in groups.items()}
+    first = {key: index for index, key in enumerate(groups)}
+    loads = [0.0] * n
+    slice_of = {}
+    for key in sorted(groups, key=lambda g: (-cost[g], first[g])):
+        target = min(range(n), key=lambda i: (loads[i], i))
+        slice_of[key] = target
+        loads[target] += cost[key]
+    return [c for c in cases if slice_of[group_key(c)] == k - 1]
 
 
 @dataclass

@@ -1,8 +1,15 @@
 """One case, from its description to its row: build (timed), warm up (untimed),
 solve (timed), verify with the problem's model, smooth (timed) and score the motion.
 
-Runs inside a worker process. Built formulations and solvers are cached for the life
-of the worker, so instances that share a formulation reuse one built solver.
+Runs inside a worker process. Cases come in solver groups (:func:`group_key`): a
+worker runs a whole group in plan order and builds its solvers once, at the group's
+first case; a new group starts from fresh solvers. So the solves a built solver sees,
+and the rows, are the same whatever the executor, the worker count or the shard.
+Built formulations (pure, stateless) are kept for the life of the worker.
+
+A warm-started backend (``Backend.warm_start``) solves each case once, untimed, before
+the timed solve, so that every repeat of a case starts from the state the case's own
+solve leaves; a cold backend's solves are independent and need no such solve.
 """
 
 from __future__ import annotations
@@ -24,7 +31,8 @@ CORE_COLUMNS = (
     "primal_residual", "iterations", "build_time_s", "solve_time_s", "smooth_time_s",
     "wall_time_s", "backend_status", "message",
 )
-EXTRA_COLUMNS = ("case_id", "objective_sense", "backend_solve_time_s", "timeout_s", "executor", "workers")
+EXTRA_COLUMNS = ("case_id", "objective_sense", "backend_solve_time_s", "timeout_s", "executor", "workers",
+                 "warm_start", "tolerance_scale", "formulation_version")
 SUCCESS_STATUSES = ("optimal", "feasible")
 ARTIFACTS_KEY = "_artifacts"  # arrays travel with the row to the store, never into the table
 MAX_STORED_SAMPLES = 1000  # of a smoothed trajectory kept for the figures (scores use every sample)
@@ -34,7 +42,7 @@ def base_row(case: dict) -> dict:
     """A row with the case's identity filled in and every result column empty."""
     row = {c: None for c in CORE_COLUMNS + EXTRA_COLUMNS}
     for key in ("run_id", "suite", "problem", "formulation", "backend", "settings",
-                "smoother", "repeat", "seed", "case_id", "timeout_s", "executor", "workers"):
+                "smoother", "repeat", "seed", "case_id", "timeout_s", "executor", "workers", "formulation_version"):
         row[key] = case.get(key)
     row["instance"] = case["instance"]["name"]
     row.update(verified=False, success=False, build_time_s=0.0, solve_time_s=math.nan,
@@ -48,12 +56,49 @@ def _first_line(err: BaseException) -> str:
     return lines[0][:300] if lines else type(err).__name__
 
 
+def group_key(case: dict) -> tuple:
+    """The solver group of a case: cases with equal keys share built solvers, run on one
+    worker in plan order and are never split between workers or shards."""
+    return (case["problem"], case["instance"]["source"], case["formulation"],
+            case["backend"], case["settings"])
+
+
 class Cache:
-    """Formulations and built solvers kept across the cases of one worker."""
+    """Formulations kept across the cases of one worker; built solvers of its current group."""
 
     def __init__(self) -> None:
         self.formulations: dict[tuple, Any] = {}
         self.solvers: dict[tuple, Any] = {}
+        self.group: tuple | None = None
+
+    def enter(self, case: dict) -> None:
+        """Drop the built solvers of the previous group when a new group starts."""
+        key = group_key(case)
+        if key != self.group:
+            self.solvers.clear()
+            self.group = key
+
+
+def scaled_tolerances(instance: Instance, scale: float) -> Instance:
+    """The instance with every number of its ``tolerances`` table multiplied by ``scale``
+    (the settings profile's verification tolerance)."""
+    tolerances = instance.data.get("tolerances")
+    if scale == 1.0 or not isinstance(tolerances, dict):
+        return instance
+    data = {**instance.data, "tolerances": {k: v * scale if isinstance(v, (int, float)) else v
+                                            for k, v in tolerances.items()}}
+    return Instance(instance.problem, instance.name, data, instance.source)
+
+
+def failure_message(row: dict) -> str:
+    """Why a row is not a success, where the backend gave no message of its own."""
+    if row["status"] in SUCCESS_STATUSES:
+        residual = row.get("primal_residual")
+        detail = f" (primal residual {residual:.3g})" if isinstance(residual, float) and math.isfinite(residual) else ""
+        return f"reported {row['status']} but the problem's verification rejected the answer{detail}"
+    if row.get("backend_status"):
+        return f"{row['backend']} returned status {row['backend_status']!r} ({row['status']})"
+    return f"{row['backend']}: {row['status']} without a message"
 
 
 def run_case(case: dict, cache: Cache) -> dict:
@@ -66,6 +111,8 @@ def run_case(case: dict, cache: Cache) -> dict:
         row["message"] = _first_line(err)
         row["traceback"] = traceback.format_exc(limit=5)
     row["success"] = bool(row["status"] in SUCCESS_STATUSES and row["verified"])
+    if not row["success"] and not row["message"]:
+        row["message"] = failure_message(row)
     row["wall_time_s"] = time.perf_counter() - started
     row.pop("traceback", None)
     return row
@@ -82,7 +129,10 @@ def _run(case: dict, cache: Cache, row: dict) -> None:
         return
     problem = get_problem(case["problem"])
     instance = Instance(**case["instance"])
+    cache.enter(case)
     row["objective_sense"] = problem.objective_sense(instance)
+    row["warm_start"] = backend.warm_start
+    scale = row["tolerance_scale"] = backend.tolerance_scale(case["settings"])
     formulation_name = case["formulation"]
 
     form_key = problem.formulation_key(instance, formulation_name)
@@ -98,8 +148,7 @@ def _run(case: dict, cache: Cache, row: dict) -> None:
         reference = smoother.smooth(reference_motion)
         row["smooth_time_s"] = time.perf_counter() - t
         data = problem.data(instance, formulation_name, reference)
-    solver_key = (form_key, case["backend"], case["settings"])
-    solver = cache.solvers.get(solver_key)
+    solver = cache.solvers.get(form_key)
     if solver is None:
         t = time.perf_counter()
         formulation = cache.formulations.get(form_key)
@@ -107,8 +156,10 @@ def _run(case: dict, cache: Cache, row: dict) -> None:
             formulation = cache.formulations[form_key] = problem.build(instance, formulation_name)
         solver = backend.build(formulation, case["settings"])
         row["build_time_s"] = time.perf_counter() - t
+        cache.solvers[form_key] = solver
         solver.solve(data)  # untimed warm-up
-        cache.solvers[solver_key] = solver
+    elif backend.warm_start:
+        solver.solve(data)  # untimed: the timed solve starts from the state this case leaves
 
     t = time.perf_counter()
     result = solver.solve(data)
@@ -120,8 +171,9 @@ def _run(case: dict, cache: Cache, row: dict) -> None:
         row["message"] = row["message"] or "backend returned no finite solution"
         return
 
-    check = (problem.verify(instance, formulation_name, result.x, data) if shapes_reference
-             else problem.verify(instance, formulation_name, result.x))
+    judged = scaled_tolerances(instance, scale)
+    check = (problem.verify(judged, formulation_name, result.x, data) if shapes_reference
+             else problem.verify(judged, formulation_name, result.x))
     row.update(verified=check.verified, objective=check.objective,
                primal_residual=check.primal_residual)
     row.update({f"metric_{k}": v for k, v in check.metrics.items()})

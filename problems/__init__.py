@@ -1,6 +1,7 @@
 """Paper problems: models, problem definitions and their declarative instance files.
 
-A problem module exposes ``NAME``, ``MOTION_KIND`` (what its smoothers receive),
+A problem module exposes ``NAME``, ``FORMULATION_VERSION`` (bumped when its model, a
+formulation or its verification changes), ``MOTION_KIND`` (what its smoothers receive),
 ``SCHEMA`` (JSON schema of its instance file), ``expand(doc, source) -> [Instance]``,
 ``formulations(instance)``, ``formulation_kind(formulation)``,
 ``formulation_key(instance, formulation)`` (equal keys share one built solver),

@@ -31,6 +31,8 @@ from problems.formulation import LPBatch, Verification
 from problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "accommodation_region"
+# bump when the model, a formulation or the verification changes: rows carry it in formulation_version
+FORMULATION_VERSION = 1
 MOTION_KIND = "none"
 PAIRS = ((0, 1), (0, 2), (1, 2))
 REGION_T = 1e-9

@@ -35,6 +35,8 @@ from problems.formulation import PointToPoint, SampledTrajectory, Verification
 from problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "impulse_scheduling"
+# bump when the model, a formulation or the verification changes: rows carry it in formulation_version
+FORMULATION_VERSION = 1
 MOTION_KIND = "point-to-point"
 SMOOTHS = "reference"  # the smoother shapes the reference before the loop runs
 

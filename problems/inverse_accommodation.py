@@ -34,6 +34,8 @@ from problems.formulation import QP, PathMotion, SampledTrajectory, Verification
 from problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "inverse_accommodation"
+# bump when the model, a formulation or the verification changes: rows carry it in formulation_version
+FORMULATION_VERSION = 1
 MOTION_KIND = "path"
 WRISTS = {"planar": 3, "stewart": 6, "parallel-2dof": 2}
 

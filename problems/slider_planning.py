@@ -37,6 +37,8 @@ from problems.formulation import (NLP, NLPData, NLPSequence, PathMotion, Sampled
 from problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "slider_planning"
+# bump when the model, a formulation or the verification changes: rows carry it in formulation_version
+FORMULATION_VERSION = 1
 MOTION_KIND = "path"
 FORMULATIONS = ("raw", "rate-limited", "transcription")
 OBJECTIVES = {"max_stiffness": ("eq10", "max"), "directional": ("squared", "min")}

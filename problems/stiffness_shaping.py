@@ -34,6 +34,8 @@ from problems.formulation import NLP, NLPData, PointToPoint, SampledTrajectory, 
 from problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "stiffness_shaping"
+# bump when the model, a formulation or the verification changes: rows carry it in formulation_version
+FORMULATION_VERSION = 1
 MOTION_KIND = "point-to-point"
 OBJECTIVES = {
     # objective -> (formulations, sense of the paper's criterion)

@@ -1,8 +1,13 @@
-"""The uniform backend signature and the result a backend hands back.
+"""The uniform backend signature, the settings profiles and the result a backend hands back.
 
-A backend accepts formulation kinds (DESIGN.md section 2), never a paper problem.
-``build`` is called once per formulation and settings profile; the returned solver's
-``solve`` is then called for every instance that shares the formulation.
+A backend accepts formulation kinds, never a paper problem. ``build`` is called once
+per solver group (formulation and settings profile); the returned solver's ``solve``
+is then called for every case of the group, in plan order.
+
+Settings profiles: each backend family (a module) keeps one table, ``PROFILES``, that
+maps every profile to the options of each of its solvers and to the verification
+tolerance the profile is judged at (a factor on the instance file's tolerances), as
+qpbenchmark pairs its solver settings with a tolerance.
 """
 
 from __future__ import annotations
@@ -16,6 +21,19 @@ import numpy as np
 STATUSES = ("optimal", "feasible", "infeasible", "max_iter", "timeout", "crashed",
             "error", "unavailable", "skipped")
 SETTINGS = ("default", "high_accuracy")
+
+
+@dataclass(frozen=True)
+class Profile:
+    """One settings profile of a backend family.
+
+    ``options`` maps a solver of the family (its options key) to the options handed to
+    it; ``tolerance_scale`` multiplies every tolerance of the instance file when the
+    answer is verified (the instance files give the ``default`` profile's tolerances).
+    """
+
+    options: dict[str, dict[str, Any]]
+    tolerance_scale: float = 1.0
 
 
 @dataclass
@@ -33,14 +51,35 @@ class BuiltSolver(Protocol):
 
 
 class Backend:
-    """Base class: ``name``, accepted ``kinds``, the Python packages it needs."""
+    """Base class: ``name``, accepted ``kinds``, the Python packages it needs, and its
+    family's settings table (``profiles``, keyed by profile, options under ``options_key``).
+
+    ``warm_start`` says whether a built solver carries state from one ``solve`` to the
+    next (a hot-started active set): the worker then solves each case once, untimed,
+    before its timed repeats, so that every timed repeat starts from the state that the
+    case's own solve leaves. A cold backend's solves are independent of each other.
+    """
 
     name: str = ""
     kinds: tuple[str, ...] = ()
     packages: tuple[str, ...] = ()
+    profiles: dict[str, Profile] = {}
+    options_key: str = ""
+    warm_start: bool = False
 
     def available(self) -> bool:
         return all(importlib.util.find_spec(p) is not None for p in self.packages)
+
+    def options(self, settings: str) -> dict[str, Any]:
+        """The solver options of a settings profile (from the family's table; none for a
+        backend without a table, such as a test plugin)."""
+        profile = self.profiles.get(settings)
+        return dict(profile.options[self.options_key]) if profile is not None else {}
+
+    def tolerance_scale(self, settings: str) -> float:
+        """Factor on the instance file's verification tolerances for this profile."""
+        profile = self.profiles.get(settings)
+        return profile.tolerance_scale if profile is not None else 1.0
 
     def build(self, formulation: Any, settings: str) -> BuiltSolver:  # pragma: no cover
         raise NotImplementedError

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from solvers.base import NLPBackend, SolveResult
+from solvers.base import NLPBackend, Profile, SolveResult
 
 _QUIET_QPOASES = {"printLevel": "none", "error_on_fail": False}
 _SQP_COMMON = {"qpsol": "qpoases", "qpsol_options": _QUIET_QPOASES, "print_header": False,
@@ -28,32 +28,25 @@ _FATROP_COMMON = {"structure_detection": "auto", "fatrop.print_level": 0}
 _HPIPM_COMMON = {"qpsol": "hpipm", "qpsol_options": {"error_on_fail": False},
                  "convexify_strategy": "eigen-reflect", "max_iter": 300, "print_header": False,
                  "print_iteration": False, "print_status": False, "error_on_fail": False}
-# settings profile -> nlpsol options, per plugin (the one place options are mapped)
-OPTIONS = {
-    "ipopt": {
-        "default": {"ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-7, "ipopt.max_iter": 500},
-        "high_accuracy": {"ipopt.tol": 1e-11, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": 2000},
-    },
-    "sqpmethod": {
-        "default": {**_SQP_COMMON, "tol_pr": 1e-8, "tol_du": 1e-8, "max_iter": 200},
-        "high_accuracy": {**_SQP_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11, "max_iter": 500},
-    },
-    "qrsqp": {
-        "default": {**_QRSQP_COMMON, "tol_pr": 1e-8, "tol_du": 1e-8, "max_iter": 200},
-        "high_accuracy": {**_QRSQP_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11, "max_iter": 500},
-    },
-    "fatrop": {
-        "default": {**_FATROP_COMMON, "fatrop.tol": 1e-6},
-        "high_accuracy": {**_FATROP_COMMON, "fatrop.tol": 1e-9},
-    },
-    "sqpmethod-hpipm": {
-        "default": {**_HPIPM_COMMON, "tol_pr": 1e-8, "tol_du": 1e-8},
-        "high_accuracy": {**_HPIPM_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11},
-    },
-    "bonmin": {
-        "default": {**_BONMIN_COMMON, "bonmin.tol": 1e-8, "bonmin.constr_viol_tol": 1e-7},
-        "high_accuracy": {**_BONMIN_COMMON, "bonmin.tol": 1e-11, "bonmin.constr_viol_tol": 1e-10},
-    },
+# settings profile -> nlpsol options per plugin, and the verification tolerance the
+# profile is judged at (a factor on the instance file's): the one place options are mapped
+PROFILES = {
+    "default": Profile(tolerance_scale=1.0, options={
+        "ipopt": {"ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-7, "ipopt.max_iter": 500},
+        "sqpmethod": {**_SQP_COMMON, "tol_pr": 1e-8, "tol_du": 1e-8, "max_iter": 200},
+        "qrsqp": {**_QRSQP_COMMON, "tol_pr": 1e-8, "tol_du": 1e-8, "max_iter": 200},
+        "fatrop": {**_FATROP_COMMON, "fatrop.tol": 1e-6},
+        "sqpmethod-hpipm": {**_HPIPM_COMMON, "tol_pr": 1e-8, "tol_du": 1e-8},
+        "bonmin": {**_BONMIN_COMMON, "bonmin.tol": 1e-8, "bonmin.constr_viol_tol": 1e-7},
+    }),
+    "high_accuracy": Profile(tolerance_scale=1e-3, options={
+        "ipopt": {"ipopt.tol": 1e-11, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": 2000},
+        "sqpmethod": {**_SQP_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11, "max_iter": 500},
+        "qrsqp": {**_QRSQP_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11, "max_iter": 500},
+        "fatrop": {**_FATROP_COMMON, "fatrop.tol": 1e-9},
+        "sqpmethod-hpipm": {**_HPIPM_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11},
+        "bonmin": {**_BONMIN_COMMON, "bonmin.tol": 1e-11, "bonmin.constr_viol_tol": 1e-10},
+    }),
 }
 _BASE = {
     "ipopt": {"ipopt.print_level": 0, "ipopt.sb": "yes", "error_on_fail": False},
@@ -80,12 +73,12 @@ def status_of(plugin: str, stats: dict) -> str:
 
 
 class CasadiSolver:
-    def __init__(self, plugin: str, options_key: str, formulation, settings: str):
+    def __init__(self, plugin: str, options_key: str, formulation, options: dict):
         import casadi as ca
 
         self.plugin = plugin
         self.f = formulation
-        opts = {"print_time": False, "record_time": True, **_BASE[options_key], **OPTIONS[options_key][settings]}
+        opts = {"print_time": False, "record_time": True, **_BASE[options_key], **options}
         if plugin == "fatrop":
             opts["equality"] = [bool(e) for e in formulation.lbg == formulation.ubg]
         nlp = {"x": formulation.x, "p": formulation.p, "f": formulation.f, "g": formulation.g}
@@ -109,12 +102,15 @@ class CasadiSolver:
 
 class CasadiNLPBackend(NLPBackend):
     packages = ("casadi",)
+    profiles = PROFILES
 
-    def __init__(self, plugin: str, name: str | None = None, kinds: tuple[str, ...] = ("nlp", "nlp-sequence")):
+    def __init__(self, plugin: str, name: str | None = None, kinds: tuple[str, ...] = ("nlp", "nlp-sequence"),
+                 warm_start: bool = False):
         self.plugin = plugin
         self.options_key = name or plugin
         self.name = f"casadi-{name or plugin}"
         self.kinds = kinds
+        self.warm_start = warm_start
 
     def available(self) -> bool:
         if not super().available():
@@ -124,15 +120,16 @@ class CasadiNLPBackend(NLPBackend):
         return bool(ca.has_nlpsol(self.plugin))
 
     def build_nlp(self, nlp, settings: str) -> CasadiSolver:
-        return CasadiSolver(self.plugin, self.options_key, nlp, settings)
+        return CasadiSolver(self.plugin, self.options_key, nlp, self.options(settings))
 
 
 SPARSE = ("nlp", "nlp-sequence", "ocp")
 BACKENDS = [
     CasadiNLPBackend("ipopt", kinds=SPARSE),
     # dense QP subproblems (qpOASES, QRQP): small NLPs only; a whole-path transcription
-    # of 36 points already takes over 30 s
-    CasadiNLPBackend("sqpmethod"),
+    # of 36 points already takes over 30 s. qpOASES hot-starts every QP from the working
+    # set of the previous one, across calls of the solver too
+    CasadiNLPBackend("sqpmethod", warm_start=True),
     CasadiNLPBackend("qrsqp"),
     CasadiNLPBackend("bonmin", kinds=SPARSE),
     # stage-structured solvers: only formulations of kind "ocp"

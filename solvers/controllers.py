@@ -29,8 +29,13 @@ import itertools
 
 import numpy as np
 
-from solvers.base import Backend, SolveResult
+from solvers.base import Backend, Profile, SolveResult
 
+CONTROLLERS = ("pid-impulse", "limit-cycle-offset", "optimal-schedule-highs", "optimal-schedule-cbc",
+               "optimal-schedule-dp")
+# the controllers have no tolerance to set: both profiles run the same law, and a row is
+# verified by re-simulating its decisions (no tolerance to scale)
+PROFILES = {name: Profile(options={c: {} for c in CONTROLLERS}) for name in ("default", "high_accuracy")}
 PULSE_CHARGE = 1e-3  # per pulse, as a fraction of d1: breaks ties towards fewer pulses
 
 
@@ -83,9 +88,11 @@ def limit_cycle_offset_rule(task, error, state):
 
 class RuleBackend(Backend):
     kinds = ("control",)
+    profiles = PROFILES
 
     def __init__(self, name: str, rule):
-        self.name, self.rule = name, rule
+        self.name = self.options_key = name
+        self.rule = rule
 
     def build(self, formulation, settings: str) -> _Loop:
         return _Loop(formulation, self.rule)
@@ -195,9 +202,11 @@ class MILPSchedule:
 
 class ScheduleBackend(Backend):
     kinds = ("control",)
+    profiles = PROFILES
 
     def __init__(self, name: str, solver: str, packages: tuple[str, ...]):
-        self.name, self.solver, self.packages = name, solver, packages
+        self.name = self.options_key = name
+        self.solver, self.packages = solver, packages
 
     def available(self) -> bool:
         if not super().available():

@@ -8,7 +8,9 @@
   the reference.
 
 Settings: ``default`` leaves each solver at its own defaults; ``high_accuracy`` tightens
-its tolerances (the one place they are mapped: ``HIGH_ACCURACY``).
+its tolerances. Both, and the verification tolerance each is judged at, are mapped in
+one place: ``PROFILES``. Every solve is cold (OSQP's warm start is off), except qpOASES,
+which hot-starts from its previous working set by design.
 """
 
 from __future__ import annotations
@@ -16,25 +18,33 @@ from __future__ import annotations
 
 import numpy as np
 
-from solvers.base import Backend, SolveResult
+from solvers.base import Backend, Profile, SolveResult
 
 QPSOLVERS = ("clarabel", "cvxopt", "daqp", "ecos", "highs", "osqp", "piqp", "proxqp", "qpalm",
              "quadprog", "scs")
-HIGH_ACCURACY = {
-    "clarabel": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
-    "cvxopt": {"abstol": 1e-10, "reltol": 1e-10, "feastol": 1e-10},
-    "daqp": {"primal_tol": 1e-10, "dual_tol": 1e-10},
-    "ecos": {"abstol": 1e-10, "reltol": 1e-10, "feastol": 1e-10},
-    "highs": {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10},
-    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True, "max_iter": 100000},
-    "piqp": {"eps_abs": 1e-10, "eps_rel": 1e-10},
-    "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
-    "qpalm": {"eps_abs": 1e-10, "eps_rel": 1e-10},
-    "quadprog": {},
-    "scs": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 100000},
-    "osqp-api": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True, "max_iter": 100000},
-    "casadi-qpoases": {},
-    "casadi-qrqp": {"constr_viol_tol": 1e-12, "dual_inf_tol": 1e-12},
+_DEFAULTS = {name: {} for name in (*QPSOLVERS, "osqp-api", "casadi-qpoases", "casadi-qrqp", "highs-lp")}
+# settings profile -> options per solver and the verification tolerance (a factor on the
+# instance file's): the one place options are mapped
+PROFILES = {
+    "default": Profile(tolerance_scale=1.0, options={**_DEFAULTS, "scipy-lsq": {"tol": 1e-10}}),
+    "high_accuracy": Profile(tolerance_scale=0.1, options={
+        "clarabel": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
+        "cvxopt": {"abstol": 1e-10, "reltol": 1e-10, "feastol": 1e-10},
+        "daqp": {"primal_tol": 1e-10, "dual_tol": 1e-10},
+        "ecos": {"abstol": 1e-10, "reltol": 1e-10, "feastol": 1e-10},
+        "highs": {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10},
+        "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True, "max_iter": 100000},
+        "piqp": {"eps_abs": 1e-10, "eps_rel": 1e-10},
+        "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
+        "qpalm": {"eps_abs": 1e-10, "eps_rel": 1e-10},
+        "quadprog": {},
+        "scs": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 100000},
+        "osqp-api": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True, "max_iter": 100000},
+        "casadi-qpoases": {},
+        "casadi-qrqp": {"constr_viol_tol": 1e-12, "dual_inf_tol": 1e-12},
+        "scipy-lsq": {"tol": 1e-14},
+        "highs-lp": {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10},
+    }),
 }
 
 
@@ -43,11 +53,11 @@ def _finite_or_none(v):
 
 
 class QpsolversSolver:
-    def __init__(self, solver: str, qp, settings: str):
+    def __init__(self, solver: str, qp, options: dict):
         import qpsolvers
 
         self.solver = solver
-        self.options = HIGH_ACCURACY[solver] if settings == "high_accuracy" else {}
+        self.options = options
         self.problem = qpsolvers.Problem(qp.P, qp.q, qp.G, qp.h, qp.A, qp.b,
                                          _finite_or_none(qp.lb), _finite_or_none(qp.ub))
 
@@ -64,9 +74,10 @@ class QpsolversSolver:
 class QpsolversBackend(Backend):
     kinds = ("qp",)
     packages = ("qpsolvers",)
+    profiles = PROFILES
 
     def __init__(self, solver: str):
-        self.solver = solver
+        self.solver = self.options_key = solver
         self.name = f"qpsolvers-{solver}"
 
     def available(self) -> bool:
@@ -77,7 +88,7 @@ class QpsolversBackend(Backend):
         return self.solver in qpsolvers.available_solvers
 
     def build(self, formulation, settings: str) -> QpsolversSolver:
-        return QpsolversSolver(self.solver, formulation, settings)
+        return QpsolversSolver(self.solver, formulation, self.options(settings))
 
 
 class OsqpSolver:
@@ -85,7 +96,7 @@ class OsqpSolver:
               "primal infeasible": "infeasible", "dual infeasible": "infeasible",
               "run time limit reached": "timeout"}
 
-    def __init__(self, qp, settings: str):
+    def __init__(self, qp, options: dict):
         import osqp
         import scipy.sparse as sp
 
@@ -104,7 +115,8 @@ class OsqpSolver:
             lower.append(qp.b)
             upper.append(qp.b)
         self.model = osqp.OSQP()
-        options = {"verbose": False, **(HIGH_ACCURACY["osqp-api"] if settings == "high_accuracy" else {})}
+        # cold solves: without warm_starting every solve starts from zero, so repeats are identical
+        options = {"verbose": False, "warm_starting": False, **options}
         self.model.setup(P=sp.triu(sp.csc_matrix(qp.P), format="csc"), q=qp.q, A=sp.vstack(rows, format="csc"),
                          l=np.concatenate(lower), u=np.concatenate(upper), **options)
 
@@ -119,13 +131,14 @@ class OsqpSolver:
 
 class OsqpBackend(Backend):
     name, kinds, packages = "osqp", ("qp",), ("osqp", "scipy")
+    profiles, options_key = PROFILES, "osqp-api"
 
     def build(self, formulation, settings: str) -> OsqpSolver:
-        return OsqpSolver(formulation, settings)
+        return OsqpSolver(formulation, self.options(settings))
 
 
 class CasadiConicSolver:
-    def __init__(self, plugin: str, qp, settings: str):
+    def __init__(self, plugin: str, qp, profile_options: dict):
         import casadi as ca
 
         n = len(qp.q)
@@ -133,7 +146,7 @@ class CasadiConicSolver:
         self.lba = np.concatenate([np.full(len(qp.h), -np.inf) if qp.G is not None else [], qp.b if qp.A is not None else []])
         self.uba = np.concatenate([qp.h if qp.G is not None else [], qp.b if qp.A is not None else []])
         options = {"qpoases": {"printLevel": "none"}, "qrqp": {"print_iter": False, "print_header": False, "print_info": False}}[plugin]
-        options = {**options, "error_on_fail": False, **(HIGH_ACCURACY[f"casadi-{plugin}"] if settings == "high_accuracy" else {})}
+        options = {**options, "error_on_fail": False, **profile_options}
         self.solver = ca.conic("ocsuite_qp", plugin, {"h": ca.DM(qp.P).sparsity(), "a": ca.DM(A).sparsity()}, options)
         self.qp, self.A = qp, A
 
@@ -152,10 +165,12 @@ class CasadiConicSolver:
 
 class CasadiConicBackend(Backend):
     kinds, packages = ("qp",), ("casadi",)
+    profiles = PROFILES
 
     def __init__(self, plugin: str):
         self.plugin = plugin
-        self.name = f"casadi-{plugin}"
+        self.name = self.options_key = f"casadi-{plugin}"
+        self.warm_start = plugin == "qpoases"  # qpOASES hot-starts from the previous call's working set
 
     def available(self) -> bool:
         if not super().available():
@@ -165,20 +180,20 @@ class CasadiConicBackend(Backend):
         return bool(ca.has_conic(self.plugin))
 
     def build(self, formulation, settings: str) -> CasadiConicSolver:
-        return CasadiConicSolver(self.plugin, formulation, settings)
+        return CasadiConicSolver(self.plugin, formulation, self.options(settings))
 
 
 class LsqSolver:
     STATUS = {1: "optimal", 2: "optimal", 3: "optimal", 0: "max_iter", -1: "error"}
 
-    def __init__(self, qp, settings: str):
+    def __init__(self, qp, options: dict):
         if qp.least_squares is None:
             raise ValueError("scipy-lsq needs the least-squares form of the QP")
         self.M, self.y = qp.least_squares
         n = self.M.shape[1]
         self.bounds = (qp.lb if qp.lb is not None else -np.inf * np.ones(n),
                        qp.ub if qp.ub is not None else np.inf * np.ones(n))
-        self.tol = 1e-14 if settings == "high_accuracy" else 1e-10
+        self.tol = options["tol"]
 
     def solve(self, data) -> SolveResult:
         from scipy.optimize import lsq_linear
@@ -190,17 +205,18 @@ class LsqSolver:
 
 class LsqBackend(Backend):
     name, kinds, packages = "scipy-lsq", ("least-squares",), ("scipy",)
+    profiles, options_key = PROFILES, "scipy-lsq"
 
     def build(self, formulation, settings: str) -> LsqSolver:
-        return LsqSolver(formulation, settings)
+        return LsqSolver(formulation, self.options(settings))
 
 
 class HighsLPSolver:
     """Every LP of a batch with scipy's HiGHS (``linprog(method="highs")``)."""
 
-    def __init__(self, batch, settings: str):
+    def __init__(self, batch, options: dict):
         self.batch = batch
-        self.options = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10} if settings == "high_accuracy" else {}
+        self.options = options
 
     def solve(self, data) -> SolveResult:
         from scipy.optimize import linprog
@@ -219,9 +235,10 @@ class HighsLPSolver:
 
 class HighsLPBackend(Backend):
     name, kinds, packages = "scipy-highs", ("lp-batch",), ("scipy",)
+    profiles, options_key = PROFILES, "highs-lp"
 
     def build(self, formulation, settings: str) -> HighsLPSolver:
-        return HighsLPSolver(formulation, settings)
+        return HighsLPSolver(formulation, self.options(settings))
 
 
 BACKENDS = ([QpsolversBackend(s) for s in QPSOLVERS]

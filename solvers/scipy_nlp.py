@@ -11,17 +11,19 @@ import warnings
 
 import numpy as np
 
-from solvers.base import NLPBackend, SolveResult
+from solvers.base import NLPBackend, Profile, SolveResult
 
-OPTIONS = {
-    "slsqp": {
-        "default": {"ftol": 1e-10, "maxiter": 200},
-        "high_accuracy": {"ftol": 1e-13, "maxiter": 1000},
-    },
-    "trust-constr": {
-        "default": {"gtol": 1e-8, "xtol": 1e-10, "maxiter": 1000},
-        "high_accuracy": {"gtol": 1e-11, "xtol": 1e-13, "maxiter": 5000},
-    },
+# settings profile -> options per method and the verification tolerance (a factor on the
+# instance file's): the one place options are mapped
+PROFILES = {
+    "default": Profile(tolerance_scale=1.0, options={
+        "slsqp": {"ftol": 1e-10, "maxiter": 200},
+        "trust-constr": {"gtol": 1e-8, "xtol": 1e-10, "maxiter": 1000},
+    }),
+    "high_accuracy": Profile(tolerance_scale=1e-3, options={
+        "slsqp": {"ftol": 1e-13, "maxiter": 1000},
+        "trust-constr": {"gtol": 1e-11, "xtol": 1e-13, "maxiter": 5000},
+    }),
 }
 
 
@@ -32,11 +34,11 @@ def _status(method: str, result) -> str:
 
 
 class ScipySolver:
-    def __init__(self, method: str, formulation, settings: str):
+    def __init__(self, method: str, formulation, options: dict):
         import casadi as ca
 
         f = formulation
-        self.method, self.options, self.f = method, OPTIONS[method][settings], formulation
+        self.method, self.options, self.f = method, options, formulation
         lam = ca.SX.sym("lam", f.g.numel())
         self._fun = ca.Function("f", [f.x, f.p], [f.f, ca.gradient(f.f, f.x)])
         self._g = ca.Function("g", [f.x, f.p], [f.g, ca.jacobian(f.g, f.x)])
@@ -90,13 +92,14 @@ class ScipySolver:
 
 class ScipyNLPBackend(NLPBackend):
     packages = ("scipy", "casadi")
+    profiles = PROFILES
 
     def __init__(self, method: str):
-        self.method = method
+        self.method = self.options_key = method
         self.name = f"scipy-{method}"
 
     def build_nlp(self, nlp, settings: str) -> ScipySolver:
-        return ScipySolver(self.method, nlp, settings)
+        return ScipySolver(self.method, nlp, self.options(settings))
 
 
-BACKENDS = [ScipyNLPBackend(m) for m in OPTIONS]
+BACKENDS = [ScipyNLPBackend(m) for m in ("slsqp", "trust-constr")]

@@ -34,11 +34,33 @@ def test_aggregates_count_false_successes_and_charge_failures():
     assert table.loc["b", "shifted_geomean_s"] == pytest.approx((0.003 * 0.003 * 10.001) ** (1 / 3) - 0.001)
 
 
+def _shares(profile, backend, settings="default"):
+    return profile[(profile.backend == backend) & (profile.settings == settings)]["share"].tolist()
+
+
 def test_performance_profiles():
     taus = np.array([1.0, 2.0, 100.0])
     profiles = performance_profiles(frame(), taus)
-    assert profiles["a"].tolist() == pytest.approx([2 / 3, 1.0, 1.0])
-    assert profiles["b"].tolist() == pytest.approx([1 / 3, 2 / 3, 2 / 3])  # the failure never counts
+    assert list(profiles.columns) == ["settings", "backend", "tau", "share"]
+    assert _shares(profiles, "a") == pytest.approx([2 / 3, 1.0, 1.0])
+    assert _shares(profiles, "b") == pytest.approx([1 / 3, 2 / 3, 2 / 3])  # the failure never counts
+
+
+def test_profiles_keep_settings_apart_and_reduce_repeats():
+    """Two settings profiles of one backend are two curves, never one case counted twice;
+    repeats are reduced to their median before the ratios."""
+    base = frame()
+    both = pd.concat([base, base.assign(settings="high_accuracy")], ignore_index=True)
+    repeated = pd.concat([both, both.assign(repeat=1), both.assign(repeat=2, solve_time_s=both.solve_time_s * 50)],
+                         ignore_index=True)
+    profiles = performance_profiles(repeated, np.array([1.0, 2.0, 100.0]))
+    assert profiles["share"].max() <= 1.0
+    for settings in ("default", "high_accuracy"):
+        assert _shares(profiles, "a", settings) == pytest.approx([2 / 3, 1.0, 1.0])
+    # a case whose repeats mostly fail is a failure of that backend
+    flaky = pd.concat([base, base.assign(repeat=1), base.assign(repeat=2)], ignore_index=True)
+    flaky.loc[(flaky.backend == "a") & (flaky.instance == "i0") & (flaky.repeat > 0), ["success", "verified"]] = False
+    assert _shares(performance_profiles(flaky, np.array([1.0, 1e6])), "a") == pytest.approx([1 / 3, 2 / 3])
 
 
 def test_rows_that_were_not_attempted_do_not_count():

@@ -7,6 +7,7 @@ import os
 import re
 import shutil
 import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -71,11 +72,15 @@ def test_committed_results_match_the_committed_baseline(tmp_path):
     assert proc.returncode == 0, proc.stderr
     generated = [p for p in _files(out) if p.suffix in (".md", ".csv")]
     assert len(generated) > 10
+    # the committed files only: whatever else lies in results/ (a run of the Quickstart) is not ours to judge
+    listed = subprocess.run(["git", "ls-files", "-z", "results"], cwd=REPO, capture_output=True, text=True, check=True)
+    committed = {Path(name).relative_to("results") for name in listed.stdout.split("\0")
+                 if name and Path(name).suffix in (".csv", ".md") and "baseline" not in Path(name).parts}
+    assert committed, "git lists no committed results"
     for name in generated:
+        assert name in committed, f"results/{name} is generated but not committed"
         assert (out / name).read_bytes() == (REPO / "results" / name).read_bytes(), f"results/{name} differs"
-    committed = {p.relative_to(REPO / "results") for p in (REPO / "results").rglob("*")
-                 if p.is_file() and p.suffix in (".csv", ".md") and "baseline" not in p.parts}
-    assert committed - set(generated) <= {type(name)("README.md"), type(name)("history.csv")}
+    assert committed - set(generated) <= {Path("README.md"), Path("history.csv")}
 
 
 CHECK_SCRIPT = """<script>

@@ -114,7 +114,9 @@ def test_run_json_records_the_environment(tmp_path):
 
 
 def test_shards_merge_into_the_unsharded_run(tmp_path):
-    args = ["run", "--problem-file", str(BUNDLED), "--instance", "grid-max-stiffness/x=0*",
+    """Shards hold whole solver groups: the merge has the full run's rows, builds and
+    answers, even for qpOASES, which hot-starts from one solve to the next."""
+    args = ["run", "--suite", "smoke", "--problem", "slider_planning,stiffness_shaping",
             "--backend", "casadi-sqpmethod,casadi-ipopt", "--smoother", "none"]
     whole = run_cli(*args, "--out", str(tmp_path / "whole"))
     first = run_cli(*args, "--shard", "1/2", "--out", str(tmp_path / "s1"))
@@ -122,15 +124,40 @@ def test_shards_merge_into_the_unsharded_run(tmp_path):
     assert whole.returncode == first.returncode == second.returncode == 0, first.stderr
     merged = run_cli("merge", str(tmp_path / "merged"), str(tmp_path / "s1"), str(tmp_path / "s2"))
     assert merged.returncode == 0, merged.stderr
+    assert "(complete)" in merged.stdout
     a = pd.read_parquet(tmp_path / "whole" / "results.parquet").set_index("case_id")
     b = pd.read_parquet(tmp_path / "merged" / "results.parquet").set_index("case_id")
-    s1 = set(pd.read_parquet(tmp_path / "s1" / "results.parquet")["case_id"])
-    s2 = set(pd.read_parquet(tmp_path / "s2" / "results.parquet")["case_id"])
-    assert s1 and s2 and not s1 & s2
+    s1 = pd.read_parquet(tmp_path / "s1" / "results.parquet")
+    s2 = pd.read_parquet(tmp_path / "s2" / "results.parquet")
+    assert len(s1) and len(s2) and not set(s1["case_id"]) & set(s2["case_id"])
+    groups = ["problem", "instance", "formulation", "backend", "settings"]
+    assert not set(map(tuple, s1[groups[:1] + groups[2:]].values)) & set(map(tuple, s2[groups[:1] + groups[2:]].values))
     assert sorted(a.index) == sorted(b.index)
     assert (a.loc[b.index, "status"] == b["status"]).all()
-    assert (a.loc[b.index, "objective"] - b["objective"]).abs().max() < 1e-9
+    assert (a.loc[b.index, "backend_status"] == b["backend_status"]).all()
+    assert ((a.loc[b.index, "objective"] == b["objective"]) | (a.loc[b.index, "objective"].isna() & b["objective"].isna())).all()
+    assert (a["build_time_s"] > 0).sum() == (b["build_time_s"] > 0).sum()
+    info = json.loads((tmp_path / "merged" / "run.json").read_text())
+    assert info["complete"] and info["cases_done"] == info["cases_planned"] == len(a)
     again = run_cli("merge", str(tmp_path / "twice"), str(tmp_path / "s1"), str(tmp_path / "s1"))
     assert again.returncode == 2 and "also in another shard" in again.stderr
     bad = run_cli(*args, "--shard", "3/2", "--out", str(tmp_path / "bad"))
     assert bad.returncode == 2 and "--shard" in bad.stderr
+
+
+def test_merge_refuses_an_unfinished_shard(tmp_path):
+    args = ["run", "--problem-file", str(BUNDLED), "--instance", "grid-max-stiffness/x=0*",
+            "--backend", "casadi-ipopt,casadi-sqpmethod", "--smoother", "none"]
+    for k in (1, 2):
+        assert run_cli(*args, "--shard", f"{k}/2", "--out", str(tmp_path / f"s{k}")).returncode == 0
+    rows = tmp_path / "s2" / "rows.jsonl"
+    rows.write_text("".join(rows.read_text().splitlines(keepends=True)[:-1]))  # as if killed before its last case
+    refused = run_cli("merge", str(tmp_path / "m"), str(tmp_path / "s1"), str(tmp_path / "s2"))
+    assert refused.returncode == 2 and "1 of its cases have no row" in refused.stderr
+    assert len(refused.stderr.splitlines()) == 1 and not (tmp_path / "m").exists()
+    allowed = run_cli("merge", str(tmp_path / "m"), str(tmp_path / "s1"), str(tmp_path / "s2"), "--allow-incomplete")
+    assert allowed.returncode == 0, allowed.stderr
+    assert "(incomplete)" in allowed.stdout
+    info = json.loads((tmp_path / "m" / "run.json").read_text())
+    assert info["complete"] is False and info["cases_done"] == info["cases_planned"] - 1
+    assert run_cli("merge", str(tmp_path / "n"), str(tmp_path)).stderr.startswith("ocsuite: error: SHARD_DIR:")
