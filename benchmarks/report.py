@@ -22,6 +22,7 @@ from benchmarks.aggregates import aggregate_table, performance_profiles
 from benchmarks.document import Figure, Heading, Table, Text
 from benchmarks.figures import FIGURES, PROFILE_TAUS, commit_label, performance_profile, trend
 from benchmarks.history import read_history
+from benchmarks.limitations import limitations_table
 from benchmarks.store import load_results
 from problems.errors import InputError
 from solvers.base import STATUSES
@@ -258,7 +259,13 @@ def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFr
     blocks += [Heading(2, "Claims of the papers"),
                Text("Each claim the suite checks: the paper's value, the suite's value from this run's rows, and "
                     "whether it is reproduced ('not run' where this run has no rows for it)."),
-               claims_table(frame)]
+               claims_table(frame),
+               Heading(2, "Known limitations"),
+               Text("Every backend and settings profile below 100% success, with the cause of its failed rows: "
+                    "solver (a limit or defect of the solver), formulation (a formulation the solver cannot "
+                    "accept, kept on purpose) or suite (ours, not yet fixed), and the evidence "
+                    "(problems/triage/known_limitations.toml). 'not triaged' means no known cause covers the rows."),
+               limitations_table(frame)]
     if history is not None and len(history):
         blocks += history_blocks(history, out_dir)
     if base_dir is not None:

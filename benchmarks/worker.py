@@ -53,6 +53,10 @@ def base_row(case: dict) -> dict:
 def _first_line(err: BaseException) -> str:
     text = f"{type(err).__name__}: {err}".strip()
     lines = [ln for ln in text.splitlines() if ln.strip()]
+    if len(lines) > 1 and "Error in Function::call" in lines[0]:
+        # CasADi nests the cause under one "Error in Function::call for ..." line per
+        # call level; the last line is the solver's own text ("Uncaught error in Bonmin")
+        return f"{type(err).__name__}: {lines[-1].strip()}"[:300]
     return lines[0][:300] if lines else type(err).__name__
 
 

@@ -35,7 +35,7 @@ from problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "stiffness_shaping"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
-FORMULATION_VERSION = 1
+FORMULATION_VERSION = 2
 MOTION_KIND = "point-to-point"
 OBJECTIVES = {
     # objective -> (formulations, sense of the paper's criterion)
@@ -127,6 +127,22 @@ def alignment_squared(kxx, kxy, kyy, u_x, u_y, sqrt):
     mean, radius = eigen_split(kxx, kxy, kyy, sqrt)
     quad = kxx * u_x * u_x + 2.0 * kxy * u_x * u_y + kyy * u_y * u_y
     return 0.5 + (quad - mean) / (2.0 * radius)
+
+
+def safe_sqrt(value):
+    """sqrt(max(value, 0)) with the same values, and NaN-free derivatives where value <= 0.
+
+    |v^T u| = sqrt((v^T u)^2) has a kink where v^T u = 0, i.e. at every minimiser of eq. 9,
+    where the closed form of (v^T u)^2 rounds to 0 or to about -1e-15. There
+    sqrt(fmax(a, 0)) gives the derivative inf * 0 = NaN (and -inf / NaN second derivatives).
+    Evaluating the sqrt on a placeholder (1) where value <= 0 and selecting 0 makes the
+    derivative there 0, an element of the subdifferential of |v^T u|; the values, and the
+    derivatives wherever value > 0, are unchanged (the formulation stays the literal eq. 9).
+    """
+    import casadi as ca
+
+    positive = value > 0
+    return ca.if_else(positive, ca.sqrt(ca.if_else(positive, value, 1.0)), 0.0)
 
 
 def max_stiffness_index(kxx, kxy, kyy):
@@ -274,7 +290,7 @@ def point_terms(robot: CableRobot, l1, l2, point, w, u, formulation: str):
     elif formulation == "squared":
         objective = alignment_squared(kxx, kxy, kyy, u[0], u[1], ca.sqrt)
     elif formulation == "eq9":
-        objective = ca.sqrt(ca.fmax(alignment_squared(kxx, kxy, kyy, u[0], u[1], ca.sqrt), 0.0))
+        objective = safe_sqrt(alignment_squared(kxx, kxy, kyy, u[0], u[1], ca.sqrt))
     elif formulation == "eq10":
         objective = -max_stiffness_index(kxx, kxy, kyy) / objective_scale(robot)
     else:

@@ -113,12 +113,15 @@ class SequenceSolver:
         answers: list[np.ndarray] = []
         statuses: list[str] = []
         iterations, backend_time = 0, 0.0
+        first_text = ""
         for k in range(data.count):
             step = data.step(k, answers)
             result = self.inner.solve(step)
             x = result.x if result.x is not None and np.all(np.isfinite(result.x)) else None
             answers.append(x if x is not None else (answers[-1] if answers else np.asarray(step.x0, float)))
             statuses.append(result.status)
+            if not first_text and result.status not in ("optimal", "feasible"):
+                first_text = result.message or result.backend_status
             iterations += result.iterations or 0
             backend_time = backend_time + result.backend_time_s if result.backend_time_s is not None else None
         bad = [(k, s) for k, s in enumerate(statuses) if s not in ("optimal", "feasible")]
@@ -129,7 +132,8 @@ class SequenceSolver:
             for _, s in bad:
                 counts[s] = counts.get(s, 0) + 1
             status = max(counts, key=counts.get)
-        message = f"{len(bad)}/{data.count} steps not solved (first: step {bad[0][0]}, {bad[0][1]})" if bad else ""
+        message = (f"{len(bad)}/{data.count} steps not solved (first: step {bad[0][0]}, {bad[0][1]}: {first_text})"
+                   if bad else "")
         return SolveResult(
             x=np.concatenate(answers), status=status,
             backend_status=f"{data.count - len(bad)}/{data.count} steps solved",

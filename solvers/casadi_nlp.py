@@ -15,7 +15,14 @@ import numpy as np
 from solvers.base import NLPBackend, Profile, SolveResult
 
 _QUIET_QPOASES = {"printLevel": "none", "error_on_fail": False}
-_SQP_COMMON = {"qpsol": "qpoases", "qpsol_options": _QUIET_QPOASES, "print_header": False,
+# the exact Lagrange Hessian is indefinite away from the optimum on these problems
+# ("Indefinite Hessian detected"): qpOASES then returns steps to the slider bounds and the
+# iteration cycles; clipping its negative eigenvalues keeps every QP convex
+# min_step_size 0: sqpmethod's default stops on an absolute step below 1e-10 even where the
+# multipliers of that last QP leave the dual infeasibility above tol_du (a hot-started
+# qpOASES returns such a step near the slider limits); the next QP step corrects them
+_SQP_COMMON = {"qpsol": "qpoases", "qpsol_options": _QUIET_QPOASES, "convexify_strategy": "eigen-clip",
+               "min_step_size": 0.0, "print_header": False,
                "print_iteration": False, "print_status": False, "error_on_fail": False}
 _QRSQP_COMMON = {"qpsol_options": {"print_iter": False, "print_header": False, "print_info": False,
                                    "error_on_fail": False},
@@ -43,8 +50,12 @@ PROFILES = {
         "ipopt": {"ipopt.tol": 1e-11, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": 2000},
         "sqpmethod": {**_SQP_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11, "max_iter": 500},
         "qrsqp": {**_QRSQP_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11, "max_iter": 500},
-        "fatrop": {**_FATROP_COMMON, "fatrop.tol": 1e-9},
-        "sqpmethod-hpipm": {**_HPIPM_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11},
+        # fatrop.tol bounds its unscaled KKT error: at 1e-9 it stalls at mu_min with the dual
+        # infeasibility near 1e-8 and stops (return_flag 2, StopAtTinyStep) on the planning path
+        "fatrop": {**_FATROP_COMMON, "fatrop.tol": 1e-8},
+        # with a convexified Hessian the SQP converges linearly and the absolute dual
+        # infeasibility stalls near 1e-9 (line search at the rounding floor of f)
+        "sqpmethod-hpipm": {**_HPIPM_COMMON, "tol_pr": 1e-11, "tol_du": 1e-9},
         "bonmin": {**_BONMIN_COMMON, "bonmin.tol": 1e-11, "bonmin.constr_viol_tol": 1e-10},
     }),
 }
@@ -72,6 +83,22 @@ def status_of(plugin: str, stats: dict) -> str:
     return "error"
 
 
+# fatrop's IpSolverReturnFlag (fatrop/ip_algorithm/ip_algorithm.hpp), stats["fatrop"]["return_flag"]
+_FATROP_FLAGS = ("Success", "MaxIterExceeded", "StopAtTinyStep", "StopAtAcceptablePoint",
+                 "LocalInfeasibility", "FeasiblePointFound", "DivergingIterates",
+                 "ErrorInStepComputation", "InvalidOption", "InternalError", "Unknown")
+
+
+def failure_text(plugin: str, stats: dict) -> str:
+    """The solver's own words for a failed solve: its return status and iterations."""
+    text = f"{plugin}: {stats.get('return_status', '')} after {stats.get('iter_count')} iterations"
+    flag = (stats.get("fatrop") or {}).get("return_flag")
+    if isinstance(flag, int):
+        name = _FATROP_FLAGS[flag] if 0 <= flag < len(_FATROP_FLAGS) else "?"
+        text += f" (fatrop return_flag {flag}: {name})"
+    return text
+
+
 class CasadiSolver:
     def __init__(self, plugin: str, options_key: str, formulation, options: dict):
         import casadi as ca
@@ -91,12 +118,14 @@ class CasadiSolver:
         sol = self.solver(x0=data.x0, p=data.p, lbx=lbx, ubx=ubx, lbg=f.lbg, ubg=f.ubg)
         stats = self.solver.stats()
         iterations = stats.get("iter_count")
+        status = status_of(self.plugin, stats)
         return SolveResult(
             x=np.asarray(sol["x"], dtype=float).reshape(-1),
-            status=status_of(self.plugin, stats),
+            status=status,
             backend_status=str(stats.get("return_status", "")),
             iterations=int(iterations) if iterations is not None else None,
             backend_time_s=stats.get("t_wall_total"),
+            message="" if status in ("optimal", "feasible") else failure_text(self.plugin, stats),
         )
 
 

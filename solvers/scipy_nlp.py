@@ -21,7 +21,9 @@ PROFILES = {
         "trust-constr": {"gtol": 1e-8, "xtol": 1e-10, "maxiter": 1000},
     }),
     "high_accuracy": Profile(tolerance_scale=1e-3, options={
-        "slsqp": {"ftol": 1e-13, "maxiter": 1000},
+        # ftol is relative to |f| (about 1.7 on the planning path): at 1e-13 the line search
+        # fails (exit mode 8) at the rounding floor of f
+        "slsqp": {"ftol": 1e-11, "maxiter": 1000},
         "trust-constr": {"gtol": 1e-11, "xtol": 1e-13, "maxiter": 5000},
     }),
 }

@@ -1,4 +1,8 @@
-"""ocsuite compare: no regression against itself; exactly the slowed or wrong case otherwise."""
+"""ocsuite compare: no regression against itself; exactly the slowed or wrong case otherwise;
+a changed formulation and a time without repeats are listed apart, never as regressions."""
+
+import json
+import shutil
 
 import pytest
 
@@ -22,7 +26,7 @@ def runs(tmp_path_factory):
 def test_a_run_against_itself_has_no_regression(runs):
     proc = run_cli("compare", str(runs["base"]), str(runs["base"]))
     assert proc.returncode == 0, proc.stdout
-    assert "## Regressions (0)" in proc.stdout and "4 cases matched" in proc.stdout
+    assert "## Regressions (0 failing, 0 not failing)" in proc.stdout and "4 cases matched" in proc.stdout
 
 
 def test_a_slower_backend_is_reported_and_only_it(runs):
@@ -49,3 +53,34 @@ def test_bad_compare_arguments(runs, tmp_path):
     assert proc.returncode == 2 and proc.stderr.startswith("ocsuite: error:") and len(proc.stderr.splitlines()) == 1
     proc = run_cli("compare", str(runs["base"]), str(runs["base"]), "--fail-on", "speed")
     assert proc.returncode == 2 and "--fail-on" in proc.stderr
+
+
+def test_a_changed_formulation_is_not_a_regression(runs, tmp_path):
+    changed = tmp_path / "changed"
+    shutil.copytree(runs["base"], changed)
+    rows = [json.loads(line) for line in (changed / "rows.jsonl").read_text().splitlines()]
+    target = rows[0]["case_id"].rsplit("|", 1)[0]
+    for row in rows:
+        if row["case_id"].startswith(target + "|"):
+            worse = abs(row["objective"]) + 1.0
+            row.update(formulation_version="another",
+                       objective=row["objective"] - worse if row["objective_sense"] == "max" else row["objective"] + worse)
+    (changed / "rows.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    proc = run_cli("compare", str(runs["base"]), str(changed))
+    assert proc.returncode == 0, proc.stdout
+    assert "## Formulation changed (1)" in proc.stdout and "-> another" in proc.stdout
+    # the same edit without the version is an objective regression
+    for row in rows:
+        row.pop("formulation_version")
+    (changed / "rows.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    proc = run_cli("compare", str(runs["base"]), str(changed))
+    assert proc.returncode == 1 and "| objective |" in proc.stdout
+
+
+def test_time_without_repeats_is_not_tested(tmp_path):
+    one = ["run", *CASES[:-2], "--repeats", "1"]
+    assert run_cli(*one, "--out", str(tmp_path / "base")).returncode == 0
+    assert run_cli(*one, "--out", str(tmp_path / "slow"), plugins="tests.plugin_slow_ipopt").returncode == 0
+    proc = run_cli("compare", str(tmp_path / "base"), str(tmp_path / "slow"))
+    assert proc.returncode == 0, proc.stdout
+    assert "## Time not tested (2)" in proc.stdout and "1 and 1 repeats" in proc.stdout

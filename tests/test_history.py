@@ -11,7 +11,7 @@ repeats = 1
 [[entry]]
 problem_file = "inverse_accommodation.toml"
 instances = ["paper-eq20"]
-backends = ["osqp", "scipy-lsq"]
+backends = ["qpsolvers-daqp", "scipy-lsq"]
 smoothers = ["none"]
 """
 
@@ -24,11 +24,11 @@ def test_complete_runs_append_and_the_report_draws_the_trend(tmp_path):
         proc = run_cli("run", "--suite", str(suite), "--out", str(store / name))
         assert proc.returncode == 0, proc.stderr
     # a filtered run is not the suite: it leaves the history alone
-    proc = run_cli("run", "--suite", str(suite), "--backend", "osqp", "--out", str(store / "filtered"))
+    proc = run_cli("run", "--suite", str(suite), "--backend", "qpsolvers-daqp", "--out", str(store / "filtered"))
     assert proc.returncode == 0, proc.stderr
     history = pd.read_csv(store / "history.csv")
     assert history["run_id"].nunique() == 2
-    assert set(history["backend"]) == {"osqp", "scipy-lsq"} and (history["success_rate"] == 1.0).all()
+    assert set(history["backend"]) == {"qpsolvers-daqp", "scipy-lsq"} and (history["success_rate"] == 1.0).all()
 
     proc = run_cli("report", str(store / "second"), "--out", str(tmp_path / "report"))
     assert proc.returncode == 0, proc.stderr
