@@ -164,6 +164,9 @@ def _run(case: dict, cache: Cache, row: dict) -> None:
         solver.solve(data)  # untimed warm-up
     elif backend.warm_start:
         solver.solve(data)  # untimed: the timed solve starts from the state this case leaves
+    reset = getattr(solver, "reset", None)  # optional: see solvers.base.BuiltSolver
+    if reset is not None:
+        reset()
 
     t = time.perf_counter()
     result = solver.solve(data)

@@ -47,6 +47,10 @@ class SolveResult:
 
 
 class BuiltSolver(Protocol):
+    """``solve`` maps the backend's answer onto a :class:`SolveResult`. A cold solver whose
+    library keeps something from one solve to the next (OSQP's adapted rho) also has
+    ``reset()``, which the worker calls, untimed, before each timed solve."""
+
     def solve(self, data: Any) -> SolveResult: ...
 
 

@@ -22,11 +22,15 @@ from solvers.base import Backend, Profile, SolveResult
 
 QPSOLVERS = ("clarabel", "cvxopt", "daqp", "ecos", "highs", "osqp", "piqp", "proxqp", "qpalm",
              "quadprog", "scs")
-_DEFAULTS = {name: {} for name in (*QPSOLVERS, "osqp-api", "casadi-qpoases", "casadi-qrqp", "highs-lp")}
-# settings profile -> options per solver and the verification tolerance (a factor on the
-# instance file's): the one place options are mapped
+_DEFAULTS = {name: {} for name in (*QPSOLVERS, "osqp-api", "casadi-qpoases", "casadi-qrqp")}
+# settings profile -> options per QP solver and the verification tolerance (a factor on the
+# instance file's KKT and bound tolerances, 1e-6 and 1e-7): the one place options are mapped.
+# `default` leaves every solver at its own defaults and judges it at what those promise
+# (first-order solvers stop at 1e-3 to 1e-5: KKT 1e-2, bounds 1e-3; qpbenchmark judges its
+# default profile at 1.0); `high_accuracy` tightens each solver to about 1e-10 and judges at
+# KKT 1e-7, bounds 1e-8.
 PROFILES = {
-    "default": Profile(tolerance_scale=1.0, options={**_DEFAULTS, "scipy-lsq": {"tol": 1e-10}}),
+    "default": Profile(tolerance_scale=1e4, options=_DEFAULTS),
     "high_accuracy": Profile(tolerance_scale=0.1, options={
         "clarabel": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
         "cvxopt": {"abstol": 1e-10, "reltol": 1e-10, "feastol": 1e-10},
@@ -42,6 +46,12 @@ PROFILES = {
         "osqp-api": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True, "max_iter": 100000},
         "casadi-qpoases": {},
         "casadi-qrqp": {"constr_viol_tol": 1e-12, "dual_inf_tol": 1e-12},
+    }),
+}
+# the scipy references (bounded least squares, HiGHS LPs): the scipy family's tolerances
+SCIPY_PROFILES = {
+    "default": Profile(tolerance_scale=1.0, options={"scipy-lsq": {"tol": 1e-10}, "highs-lp": {}}),
+    "high_accuracy": Profile(tolerance_scale=0.1, options={
         "scipy-lsq": {"tol": 1e-14},
         "highs-lp": {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10},
     }),
@@ -119,10 +129,20 @@ class OsqpSolver:
         options = {"verbose": False, "warm_starting": False, **options}
         self.model.setup(P=sp.triu(sp.csc_matrix(qp.P), format="csc"), q=qp.q, A=sp.vstack(rows, format="csc"),
                          l=np.concatenate(lower), u=np.concatenate(upper), **options)
+        self.rho = self.model.settings.rho  # adaptive rho changes it during a solve, and it stays changed
+        self.rho_updates = 0
+
+    def reset(self) -> None:
+        """Back to the state after setup (called untimed before each timed solve): the
+        initial rho, refactored only where a solve adapted it."""
+        if self.rho_updates:
+            self.model.update_settings(rho=self.rho)
+            self.rho_updates = 0
 
     def solve(self, data) -> SolveResult:
-        result = self.model.solve()
+        result = self.model.solve(raise_error=False)
         info = result.info
+        self.rho_updates += int(getattr(info, "rho_updates", 0) or 0)
         status = str(info.status)
         return SolveResult(x=np.asarray(result.x, dtype=float) if result.x is not None else None,
                            status=self.STATUS.get(status, "error"), backend_status=status,
@@ -205,7 +225,7 @@ class LsqSolver:
 
 class LsqBackend(Backend):
     name, kinds, packages = "scipy-lsq", ("least-squares",), ("scipy",)
-    profiles, options_key = PROFILES, "scipy-lsq"
+    profiles, options_key = SCIPY_PROFILES, "scipy-lsq"
 
     def build(self, formulation, settings: str) -> LsqSolver:
         return LsqSolver(formulation, self.options(settings))
@@ -235,7 +255,7 @@ class HighsLPSolver:
 
 class HighsLPBackend(Backend):
     name, kinds, packages = "scipy-highs", ("lp-batch",), ("scipy",)
-    profiles, options_key = PROFILES, "highs-lp"
+    profiles, options_key = SCIPY_PROFILES, "highs-lp"
 
     def build(self, formulation, settings: str) -> HighsLPSolver:
         return HighsLPSolver(formulation, self.options(settings))

@@ -7,11 +7,12 @@ import pytest
 
 from tests.conftest import BUNDLED, REPO, run_cli
 
-# a slice of the nightly matrix that runs in seconds: every 50th case of three problems
+# a slice of the nightly matrix that runs in seconds: a few instances of three problems
 NIGHTLY_SLICE = ["--suite", "nightly", "--problem", "inverse_accommodation,stiffness_shaping,impulse_scheduling",
+                 "--instance", "paper-eq20,random-n3/seed=200,centre-max-stiffness-*,directional-centre-u0,paper-step",
                  "--backend", "casadi-ipopt,casadi-sqpmethod,scipy-slsqp,osqp,qpsolvers-daqp,qpsolvers-clarabel,"
                  "scipy-lsq,pid-impulse,limit-cycle-offset,optimal-schedule-dp",
-                 "--repeats", "1", "--shard", "1/50"]
+                 "--settings", "default", "--smoother", "none", "--repeats", "1"]
 # what may differ between executors: the times, who ran the case, and the run it belongs to
 VARYING = {"run_id", "executor", "workers", "build_time_s", "solve_time_s", "smooth_time_s", "wall_time_s",
            "backend_solve_time_s", "artifact"}
