@@ -1,6 +1,6 @@
 """Benchmark: nearest-implementable QPs (n = 3 and n = 6), the region map, the n = 6 cone fraction.
 
-    python -m benchmarks.bench_accommodation [--repeats 200]
+    python -m ocsuite.benchmarks.bench_accommodation [--repeats 200]
 
 1. Per QP backend: median and min solve time over ``--repeats`` solves of one instance
    with n = 3 (9 coefficients) and one with n = 6 (36), built once and warmed up
@@ -29,12 +29,12 @@ import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-import solvers  # noqa: E402
-from benchmarks.runner import c_output_to  # noqa: E402
-from problems import accommodation as model  # noqa: E402
-from problems import accommodation_region as region  # noqa: E402
-from problems import inverse_accommodation as ia  # noqa: E402
-from problems.instances import INSTANCE_DIR, load_instance_file  # noqa: E402
+from ocsuite import solvers  # noqa: E402
+from ocsuite.benchmarks.runner import c_output_to  # noqa: E402
+from ocsuite.problems.accommodation import model  # noqa: E402
+from ocsuite.problems.accommodation import region as region  # noqa: E402
+from ocsuite.problems.accommodation import inverse_problem as ia  # noqa: E402
+from ocsuite.problems.instances import bundled_file, load_instance_file  # noqa: E402
 
 INSTANCES = {3: "random-n3/seed=200", 6: "random-n6/seed=300"}
 
@@ -69,7 +69,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=200)
     parser.add_argument("--seed", type=int, default=6)
     args = parser.parse_args()
-    targets = {i.name: i for i in load_instance_file(INSTANCE_DIR / "inverse_accommodation.toml")}
+    targets = {i.name: i for i in load_instance_file(bundled_file("inverse_accommodation.toml"))}
     for n, name in INSTANCES.items():
         rows = time_qp(targets[name], args.repeats)
         timed = [r for r in rows if r[1] is not None]

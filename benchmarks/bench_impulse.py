@@ -1,6 +1,6 @@
 """Benchmark: the LuGre simulator against scipy's Radau, and the Monte Carlo on 2 workers.
 
-    python -m benchmarks.bench_impulse [--repeats 20] [--draws 1000] [--jobs 2]
+    python -m ocsuite.benchmarks.bench_impulse [--repeats 20] [--draws 1000] [--jobs 2]
 
 1. A 0.3 s closed-loop run (the PID + impulse controller on the paper's 0.001 rad step):
    its input sequence is re-simulated by the numba RK4 plant (median and min of
@@ -30,13 +30,14 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-import solvers  # noqa: E402
-from benchmarks.runner import run_local  # noqa: E402
-from benchmarks.store import RunStore  # noqa: E402
-from benchmarks.suite import case_id  # noqa: E402
-from problems import friction  # noqa: E402
-from problems import impulse_scheduling as im  # noqa: E402
-from problems.instances import INSTANCE_DIR, load_instance_file  # noqa: E402
+from ocsuite import solvers  # noqa: E402
+from ocsuite.benchmarks.runner import run_local  # noqa: E402
+from ocsuite.benchmarks.records import Case  # noqa: E402
+from ocsuite.benchmarks.store import Instances, RunStore  # noqa: E402
+from ocsuite.benchmarks.suite import case_id  # noqa: E402
+from ocsuite.problems.friction import lugre as friction  # noqa: E402
+from ocsuite.problems.friction import impulse_scheduling as im  # noqa: E402
+from ocsuite.problems.instances import bundled_file, load_instance_file  # noqa: E402
 
 CONTROLLERS = ("pid-impulse", "limit-cycle-offset", "optimal-schedule-dp")
 
@@ -47,7 +48,7 @@ def main() -> None:
     parser.add_argument("--draws", type=int, default=1000)
     parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args()
-    instances = load_instance_file(INSTANCE_DIR / "impulse_scheduling.toml")
+    instances = load_instance_file(bundled_file("impulse_scheduling.toml"))
     paper = next(i for i in instances if i.name == "paper-step")
     short = dataclasses.replace(paper, data={**paper.data, "horizon_s": 0.3})
     built = solvers.get_backend("pid-impulse").build(im.build(short, "closed-loop"), "default")
@@ -75,14 +76,14 @@ def main() -> None:
     for inst in mc:
         for backend in CONTROLLERS:
             cid = case_id(inst.problem, inst.name, "closed-loop", backend, "default", "none", 0)
-            plan.append({"case_id": cid, "suite": "bench", "problem": inst.problem, "instance": dataclasses.asdict(inst),
-                         "formulation": "closed-loop", "backend": backend, "settings": "default", "smoother": "none",
-                         "repeat": 0, "seed": 0, "timeout_s": 60.0, "run_id": "bench", "executor": "local",
-                         "workers": args.jobs})
+            plan.append(Case(case_id=cid, suite="bench", problem=inst.problem, instance=inst.name, source=inst.source,
+                             formulation="closed-loop", backend=backend, settings="default", smoother="none",
+                             repeat=0, seed=0, timeout_s=60.0, formulation_version="bench", run_id="bench",
+                             executor="local", workers=args.jobs))
     with tempfile.TemporaryDirectory() as tmp:
-        store = RunStore.create(Path(tmp) / "run", plan, {"run_id": "bench"})
+        store = RunStore.create(Path(tmp) / "run", plan, {}, {"run_id": "bench"})
         t = time.perf_counter()
-        stats = run_local(plan, store, jobs=args.jobs)
+        stats = run_local(plan, store, Instances.given(mc), jobs=args.jobs)
         wall = time.perf_counter() - t
         store.close()
         rows = store._rows

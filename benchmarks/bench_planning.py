@@ -1,6 +1,6 @@
 """Benchmark: slider planning on the 360-point circle, per backend and formulation.
 
-    python -m benchmarks.bench_planning [--repeats 3] [--instance circle-360]
+    python -m ocsuite.benchmarks.bench_planning [--repeats 3] [--instance circle-360]
 
 For every available backend that accepts a formulation: build once, one untimed warm-up
 solve of the whole path, then ``--repeats`` timed solves; prints the median and min of
@@ -20,10 +20,10 @@ import argparse  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 
-import solvers  # noqa: E402
-from benchmarks.runner import c_output_to  # noqa: E402
-from problems import slider_planning as sp  # noqa: E402
-from problems.instances import INSTANCE_DIR, load_instance_file  # noqa: E402
+from ocsuite import solvers  # noqa: E402
+from ocsuite.benchmarks.runner import c_output_to  # noqa: E402
+from ocsuite.problems.cable_robot import slider_planning as sp  # noqa: E402
+from ocsuite.problems.instances import bundled_file, load_instance_file  # noqa: E402
 
 
 def timed(fn, repeats: int) -> tuple[list[float], object]:
@@ -42,7 +42,7 @@ def main() -> None:
     parser.add_argument("--instance", default="circle-360")
     parser.add_argument("--backend", action="append", help="only these backends")
     args = parser.parse_args()
-    inst = next(i for i in load_instance_file(INSTANCE_DIR / "slider_planning.toml") if i.name == args.instance)
+    inst = next(i for i in load_instance_file(bundled_file("slider_planning.toml")) if i.name == args.instance)
     count = inst.data["point_count"]
     print(f"{inst.name}: {count} points, {args.repeats} timed solves after one warm-up, threads pinned to 1")
     print(f"{'formulation':14s} {'backend':24s} {'median s':>9s} {'min s':>8s} {'ms/point':>9s} {'x best':>7s} {'build s':>8s} {'status':>10s} verified")

@@ -1,6 +1,6 @@
 """Benchmark: stiffness shaping solve times over the workspace grid, and runner overhead.
 
-    python -m benchmarks.bench_stiffness [--repeats 20] [--overhead-cases 200]
+    python -m ocsuite.benchmarks.bench_stiffness [--repeats 20] [--overhead-cases 200]
 
 1. Per backend: one parametric solver built once for the maximum-stiffness
    formulation (eq. 10), one untimed warm-up per grid point, then ``--repeats`` timed
@@ -21,24 +21,24 @@ for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_name] = "1"
 
 import argparse  # noqa: E402
-import dataclasses  # noqa: E402
 import statistics  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-import solvers  # noqa: E402
-from benchmarks.runner import c_output_to, run_local  # noqa: E402
-from benchmarks.store import RunStore  # noqa: E402
-from benchmarks.suite import case_id  # noqa: E402
-from problems import stiffness_shaping as ss  # noqa: E402
-from problems.instances import INSTANCE_DIR, load_instance_file  # noqa: E402
+from ocsuite import solvers  # noqa: E402
+from ocsuite.benchmarks.runner import c_output_to, run_local  # noqa: E402
+from ocsuite.benchmarks.records import Case  # noqa: E402
+from ocsuite.benchmarks.store import Instances, RunStore  # noqa: E402
+from ocsuite.benchmarks.suite import case_id  # noqa: E402
+from ocsuite.problems.cable_robot import stiffness_shaping as ss  # noqa: E402
+from ocsuite.problems.instances import bundled_file, load_instance_file  # noqa: E402
 
 FORMULATION = "eq10"
 
 
 def grid_instances():
-    return [i for i in load_instance_file(INSTANCE_DIR / "stiffness_shaping.toml")
+    return [i for i in load_instance_file(bundled_file("stiffness_shaping.toml"))
             if i.name.startswith("grid-max-stiffness/")]
 
 
@@ -65,14 +65,14 @@ def runner_overhead(backend: str, grid, cases: int) -> list[float]:
     for k in range(cases):
         inst = grid[k % len(grid)]
         repeat = k // len(grid)
-        plan.append({"case_id": case_id(inst.problem, inst.name, FORMULATION, backend, "default", "none", repeat),
-                     "suite": "bench", "problem": inst.problem, "instance": dataclasses.asdict(inst),
-                     "formulation": FORMULATION, "backend": backend, "settings": "default",
-                     "smoother": "none", "repeat": repeat, "seed": 0, "timeout_s": 60.0,
-                     "run_id": "bench", "executor": "local", "workers": 1})
+        plan.append(Case(case_id=case_id(inst.problem, inst.name, FORMULATION, backend, "default", "none", repeat),
+                         suite="bench", problem=inst.problem, instance=inst.name, source=inst.source,
+                         formulation=FORMULATION, backend=backend, settings="default", smoother="none",
+                         repeat=repeat, seed=0, timeout_s=60.0, formulation_version="bench", run_id="bench",
+                         executor="local", workers=1))
     with tempfile.TemporaryDirectory() as tmp:
-        store = RunStore.create(Path(tmp) / "run", plan, {"run_id": "bench"})
-        stats = run_local(plan, store, jobs=1)
+        store = RunStore.create(Path(tmp) / "run", plan, {}, {"run_id": "bench"})
+        stats = run_local(plan, store, Instances.given(grid), jobs=1)
         store.close()
     return stats.overhead_s[len(grid):]  # the first pass includes forkserver and worker start
 

@@ -12,9 +12,10 @@ import contextlib
 import datetime as _dt
 import os
 import sys
+from dataclasses import replace
 from pathlib import Path
 
-from problems.errors import InputError
+from ocsuite.problems.errors import InputError
 
 DEFAULT_RESULTS = Path("results") / "runs"
 EXECUTORS = ("local", "dask", "dask-local")
@@ -32,7 +33,10 @@ def _names(values: list[str] | None) -> list[str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from ocsuite import __version__
+
     parser = _Parser(prog="ocsuite", description="Benchmark suite for optimal-control problems from robotics papers.")
+    parser.add_argument("--version", action="version", version=f"ocsuite {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     sub.add_parser("list", help="problems, instances, backends and smoothers, and whether each is installed")
@@ -82,9 +86,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def cmd_list() -> int:
-    import solvers
-    from problems import get_problem, problem_names
-    from problems.instances import bundled_instance_files, load_instance_file
+    from ocsuite import solvers
+    from ocsuite.problems import get_problem, problem_names
+    from ocsuite.problems.instances import bundled_instance_files, load_instance_file
 
     print("problems and bundled instances:")
     for path in bundled_instance_files():
@@ -115,16 +119,16 @@ def _progress_bar(total: int):
 
     bar = tqdm(total=total, unit="case", file=sys.stderr)
 
-    def update(row: dict) -> None:
+    def update(row) -> None:
         bar.update(1)
-        bar.set_postfix_str(f"{row['backend']} {row['status']}", refresh=False)
+        bar.set_postfix_str(f"{row.backend} {row.status}", refresh=False)
 
     return bar, update
 
 
 def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
-    from benchmarks.report import write_report
-    from benchmarks.runner import configure_log
+    from ocsuite.benchmarks.report import write_report
+    from ocsuite.benchmarks.runner import configure_log
 
     if args.jobs < 1:
         raise InputError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
@@ -138,10 +142,11 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     pending = _resume_plan(args, argv) if args.resume else _new_plan(args, argv)
     with _executor(args) as (workers, execute):
         store, cases = pending(workers)
+        instances = store.instances()
         handler = configure_log(store.dir)
         bar, update = _progress_bar(len(cases))
         try:
-            stats = execute(cases, store, store.run_info().get("plugins", []), update)
+            stats = execute(cases, store, instances, store.run_info().get("plugins", []), update)
         finally:
             store.close()
             store.record_completeness()
@@ -157,7 +162,7 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
 
 def _append_history_when_complete(store) -> None:
     """A complete, unsliced run of a suite that keeps history joins the history table."""
-    from benchmarks.history import append_history
+    from ocsuite.benchmarks.history import append_history
 
     info = store.run_info()
     if info.get("history") and not info.get("shard") and info.get("complete"):
@@ -166,7 +171,7 @@ def _append_history_when_complete(store) -> None:
 
 def _resume_plan(args: argparse.Namespace, argv: list[str]):
     """Check the arguments and the run directory now; reopen it once the executor is up."""
-    from benchmarks.store import RunStore
+    from ocsuite.benchmarks.store import RunStore
 
     given = [flag for flag, value in (("--suite", args.suite), ("--problem-file", args.problem_file), ("--out", args.out),
                                       ("--problem", args.problem), ("--instance", args.instance), ("--backend", args.backend),
@@ -179,13 +184,11 @@ def _resume_plan(args: argparse.Namespace, argv: list[str]):
 
     def pending(workers: int):
         done = store.done_case_ids()
-        cases = [c for c in store.cases() if c["case_id"] not in done]
+        cases = [replace(c, executor=args.executor, workers=workers) for c in store.cases() if c.case_id not in done]
         resumed = store.run_info().get("resumed", [])
         store.update_run_info(resumed=resumed + [{
             "utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             "command": ["ocsuite", *argv], "executor": args.executor, "workers": workers}])
-        for case in cases:
-            case.update(executor=args.executor, workers=workers)
         return store, cases
 
     return pending
@@ -193,10 +196,10 @@ def _resume_plan(args: argparse.Namespace, argv: list[str]):
 
 def _new_plan(args: argparse.Namespace, argv: list[str]):
     """Plan the cases now (bad input stops here); write the run directory once the executor is up."""
-    import solvers
-    from benchmarks import environment
-    from benchmarks.store import RunStore
-    from benchmarks.suite import DEFAULT_SUITE, Selection, plan_problem_files, plan_suite
+    from ocsuite import solvers
+    from ocsuite.benchmarks import environment
+    from ocsuite.benchmarks.store import RunStore
+    from ocsuite.benchmarks.suite import DEFAULT_SUITE, Selection, plan_problem_files, plan_suite
 
     if args.suite and args.problem_file:
         raise InputError("--problem-file: expected either --suite or --problem-file, not both")
@@ -213,7 +216,7 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
     if args.shard_costs is not None and shard is None:
         raise InputError("--shard-costs: expected --shard K/N with it")
     if shard is not None:
-        from benchmarks.suite import shard_cases
+        from ocsuite.benchmarks.suite import shard_cases
 
         costs = _case_costs(args.shard_costs) if args.shard_costs is not None else None
         plan.cases = shard_cases(plan.cases, *shard, costs=costs)
@@ -224,8 +227,7 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
     RunStore.check_new(out)
 
     def pending(workers: int):
-        for case in plan.cases:
-            case.update(run_id=run_id, executor=args.executor, workers=workers)
+        cases = [replace(c, run_id=run_id, executor=args.executor, workers=workers) for c in plan.cases]
         info = environment.describe(run_id, ["ocsuite", *argv], plan.suite, plan.fingerprint(), args.executor, workers)
         info["threads"] = environment.pin_threads()
         info["plugins"] = solvers.plugins()
@@ -235,37 +237,37 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
         info["history"] = plan.history
         if args.scheduler:
             info["scheduler"] = args.scheduler
-        return RunStore.create(out, plan.cases, info), plan.cases
+        return RunStore.create(out, cases, plan.sources, info), cases
 
     return pending
 
 
 @contextlib.contextmanager
 def _executor(args: argparse.Namespace):
-    """``(workers, execute)`` for the chosen executor; ``execute(cases, store, plugins, progress)``."""
-    from benchmarks import environment
+    """``(workers, execute)`` for the chosen executor; ``execute(cases, store, instances, plugins, progress)``."""
+    from ocsuite.benchmarks import environment
 
     environment.pin_threads()  # before any worker process starts
     if args.executor == "local":
-        from benchmarks.runner import run_local
+        from ocsuite.benchmarks.runner import run_local
 
-        yield args.jobs, lambda cases, store, plugins, progress: run_local(
-            cases, store, jobs=args.jobs, plugins=plugins, progress=progress)
+        yield args.jobs, lambda cases, store, instances, plugins, progress: run_local(
+            cases, store, instances, jobs=args.jobs, plugins=plugins, progress=progress)
         return
-    from benchmarks import dask_executor
+    from ocsuite.benchmarks import dask_executor
 
     with contextlib.ExitStack() as stack:
         try:
             client = stack.enter_context(dask_executor.connect(args.scheduler, args.jobs))
         except OSError as err:
             raise InputError(f"--scheduler: cannot reach a Dask scheduler at {args.scheduler} ({err})") from None
-        yield dask_executor.worker_count(client), lambda cases, store, plugins, progress: dask_executor.run_dask(
-            cases, store, client, plugins=plugins, progress=progress)
+        yield dask_executor.worker_count(client), lambda cases, store, instances, plugins, progress: dask_executor.run_dask(
+            cases, store, instances, client, plugins=plugins, progress=progress)
 
 
 def _case_costs(run_dir: Path) -> dict[str, float]:
     """case id -> wall time of that case in an earlier run (for balancing shards)."""
-    from benchmarks.store import load_results
+    from ocsuite.benchmarks.store import load_results
 
     frame, _ = load_results(run_dir)
     times = frame[["case_id", "wall_time_s"]].dropna()
@@ -285,8 +287,8 @@ def _shard(value: str | None) -> tuple[int, int] | None:
 
 
 def cmd_merge(args: argparse.Namespace) -> int:
-    from benchmarks.report import write_report
-    from benchmarks.store import merge_runs
+    from ocsuite.benchmarks.report import write_report
+    from ocsuite.benchmarks.store import merge_runs
 
     store = merge_runs(args.out, args.shards, allow_incomplete=args.allow_incomplete)
     _append_history_when_complete(store)
@@ -299,7 +301,7 @@ def cmd_merge(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from benchmarks.compare import CHECKS, Thresholds, compare, render
+    from ocsuite.benchmarks.compare import CHECKS, Thresholds, compare, render
 
     fail_on = tuple(n.strip() for n in args.fail_on.split(",") if n.strip())
     for name in fail_on:
@@ -322,7 +324,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from benchmarks.report import write_report
+    from ocsuite.benchmarks.report import write_report
 
     path = write_report(args.run_dir, args.out, base=args.compare)
     print(path.read_text(), end="")

@@ -27,12 +27,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
-from benchmarks import document
-from benchmarks.document import Heading, Text
-from benchmarks.store import load_results
+from ocsuite.benchmarks import document
+from ocsuite.benchmarks.document import Heading, Text
+from ocsuite.benchmarks.store import load_results
 
 KEY = ["problem", "instance", "formulation", "backend", "settings", "smoother"]
 CHECKS = ("time", "success", "objective", "status", "missing")

@@ -27,9 +27,10 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from benchmarks.runner import CaseQueue, RunStats, c_output_to
-from benchmarks.store import RunStore
-from benchmarks.worker import base_row, group_key
+from ocsuite.benchmarks.records import Case, Row
+from ocsuite.benchmarks.runner import CaseQueue, RunStats, c_output_to
+from ocsuite.benchmarks.store import Instances, RunStore
+from ocsuite.problems.instances import Instance
 
 
 TIMEOUT_TOPIC = "ocsuite-timeout"
@@ -52,25 +53,25 @@ def _timed_out(worker, case_id: str, timeout_s: float) -> None:
     os._exit(124)
 
 
-def run_case_task(case: dict, plugins: list[str], output_path: str | None) -> dict:
+def run_case_task(case: Case, instance: Instance, plugins: list[str], output_path: str | None) -> Row:
     """One case on a Dask worker (the task function; importable there)."""
     global _worker_cache
     from distributed import get_worker
 
-    import solvers
-    from benchmarks.worker import Cache, run_case
+    from ocsuite import solvers
+    from ocsuite.benchmarks.worker import Cache, run_case
 
     if _worker_cache is None:
         solvers.load_plugins(plugins)
         _worker_cache = Cache()
-    watchdog = threading.Timer(case["timeout_s"], _timed_out, args=(get_worker(), case["case_id"], case["timeout_s"]))
+    watchdog = threading.Timer(case.timeout_s, _timed_out, args=(get_worker(), case.case_id, case.timeout_s))
     watchdog.daemon = True
     watchdog.start()
     try:
         # solver libraries print from C; on a worker that sees the run directory it goes to the log
         redirect = output_path and Path(output_path).parent.is_dir()
         with c_output_to(output_path) if redirect else contextlib.nullcontext():
-            return run_case(case, _worker_cache)
+            return run_case(case, instance, _worker_cache)
     finally:
         watchdog.cancel()
 
@@ -97,8 +98,8 @@ def worker_count(client) -> int:
     return len(worker_addresses(client))
 
 
-def run_dask(cases: list[dict], store: RunStore, client, plugins: list[str] | None = None,
-             progress: Callable[[dict], None] | None = None, worker_wait_s: float = 120.0) -> RunStats:
+def run_dask(cases: list[Case], store: RunStore, instances: Instances, client, plugins: list[str] | None = None,
+             progress: Callable[[Row], None] | None = None, worker_wait_s: float = 120.0) -> RunStats:
     """Run ``cases`` as tasks on ``client``'s cluster, appending each row to ``store``.
 
     As the local executor does, each worker runs whole solver groups in plan order
@@ -128,8 +129,9 @@ def run_dask(cases: list[dict], store: RunStore, client, plugins: list[str] | No
             case = queue.take(groups[address], held)
             if case is None:
                 continue
-            groups[address] = group_key(case)
-            future = client.submit(run_case_task, case, plugins, output, key=f"ocsuite-case-{count}", pure=False,
+            groups[address] = case.group
+            future = client.submit(run_case_task, case, instances.of(case), plugins, output,
+                                   key=f"ocsuite-case-{count}", pure=False,
                                    workers=[address], allow_other_workers=True)
             count += 1
             running[future] = (address, case)
@@ -158,20 +160,21 @@ def worker_addresses(client) -> list[str]:
     return sorted(client.scheduler_info().get("workers", {}))
 
 
-def _failed_row(client, case: dict, err: Exception) -> dict:
-    row = base_row(case)
+def _failed_row(client, case: Case, err: Exception) -> Row:
+    row = Row.for_case(case)
     timed_out = False
     for _ in range(20):  # the watchdog's event may trail the worker's death by a moment
         events = client.get_events(TIMEOUT_TOPIC)
-        if any(msg.get("case_id") == case["case_id"] for _, msg in events):
+        if any(msg.get("case_id") == case.case_id for _, msg in events):
             timed_out = True
             break
         if type(err).__name__ != "KilledWorker":
             break
         time.sleep(0.1)
     if timed_out:
-        row.update(status="timeout", message=f"no answer within {case['timeout_s']:g} s; Dask worker ended")
+        row.status, row.message = "timeout", f"no answer within {case.timeout_s:g} s; Dask worker ended"
     else:
         text = f"{type(err).__name__}: {err}".splitlines()[0][:300]
-        row.update(status="crashed", message=f"Dask worker died or the task failed ({text})")
+        row.status, row.message = "crashed", f"Dask worker died or the task failed ({text})"
+    row.finish(0.0)
     return row

@@ -10,6 +10,7 @@ embedded as data URIs, so it can be mailed or uploaded as one file.
 from __future__ import annotations
 
 import base64
+import math
 import html
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,6 +39,14 @@ class Table:
 class Figure:
     title: str
     path: Path
+
+
+def fmt(value, digits: int = 4) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
 
 
 def table(name: str, header: list[str], rows: list[list[str]]) -> Table:

@@ -78,8 +78,11 @@ def package_versions() -> dict:
 def describe(run_id: str, argv: list[str], suite: str, suite_hash: str, executor: str, workers: int) -> dict:
     commit = _git("rev-parse", "HEAD")
     status = _git("status", "--porcelain")
+    from ocsuite import __version__
+
     return {
         "run_id": run_id,
+        "ocsuite_version": __version__,
         "started_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "command": argv,
         "suite": suite,

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from benchmarks.aggregates import aggregate_table
-from benchmarks.store import load_results
+from ocsuite.benchmarks.aggregates import aggregate_table
+from ocsuite.benchmarks.store import load_results
 
 FILE_NAME = "history.csv"
 COLUMNS = ["run_id", "started_utc", "git_commit", "git_dirty", "suite", "problem", "settings", "backend", "rows",

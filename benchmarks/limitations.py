@@ -1,7 +1,7 @@
 """Known limitations: why a (problem, backend, settings) cell of a run is below 100% success.
 
-Every cause the suite has found is written down once, in
-``problems/triage/known_limitations.toml``: which rows it covers (glob patterns on problem,
+Every cause the suite has found is written down once, in the ``known_limitations.toml``
+of the paper package it concerns (``Problem.known_limitations_file``): which rows it covers (glob patterns on problem,
 backend, settings, instance, formulation and status), whose it is (``solver``: a limit or
 defect of the solver, with its own evidence; ``formulation``: a formulation the solver
 cannot accept, kept on purpose; ``suite``: a fault of ours not yet fixed), the
@@ -19,21 +19,20 @@ from pathlib import Path
 
 import pandas as pd
 
-from benchmarks import document
-from benchmarks.aggregates import NOT_ATTEMPTED
-from problems.instances import INSTANCE_DIR, read_toml, validate
+from ocsuite.benchmarks import document
+from ocsuite.benchmarks.aggregates import NOT_ATTEMPTED
+from ocsuite.problems.instances import read_toml, validate
 
-LIMITATIONS_FILE = INSTANCE_DIR / "triage" / "known_limitations.toml"
 CAUSES = ("solver", "formulation", "suite")
 _patterns = {"type": "array", "minItems": 1, "items": {"type": "string", "minLength": 1}}
 SCHEMA = {
     "type": "object", "additionalProperties": False, "required": ["limitation"],
     "properties": {"limitation": {"type": "array", "items": {
         "type": "object", "additionalProperties": False,
-        "required": ["id", "problem", "backends", "cause", "explanation", "evidence"],
+        "required": ["id", "problems", "backends", "cause", "explanation", "evidence"],
         "properties": {
             "id": {"type": "string", "minLength": 1},
-            "problem": {"type": "string", "minLength": 1},
+            "problems": _patterns,
             "backends": _patterns, "settings": _patterns, "instances": _patterns,
             "formulations": _patterns, "statuses": _patterns,
             "cause": {"enum": list(CAUSES)},
@@ -43,11 +42,19 @@ SCHEMA = {
 }
 
 
-@lru_cache(maxsize=1)
-def known_limitations(path: Path = LIMITATIONS_FILE) -> tuple[dict, ...]:
+@lru_cache(maxsize=None)
+def read_limitations(path: Path) -> tuple[dict, ...]:
     doc = read_toml(path)
     validate(doc, SCHEMA, path)
     return tuple(doc["limitation"])
+
+
+def known_limitations() -> tuple[dict, ...]:
+    """Every registered problem's known limitations (each file once, in registry order)."""
+    from ocsuite.problems import problems
+
+    files = dict.fromkeys(p.known_limitations_file() for p in problems().values())
+    return tuple(item for path in files if path is not None for item in read_limitations(path))
 
 
 def _matches(patterns: list[str] | None, value) -> bool:
@@ -57,7 +64,7 @@ def _matches(patterns: list[str] | None, value) -> bool:
 def covering(row, limitations: tuple[dict, ...]) -> dict | None:
     """The first limitation that covers a failed row, or None."""
     for item in limitations:
-        if (_matches([item["problem"]], row.problem) and _matches(item["backends"], row.backend)
+        if (_matches(item["problems"], row.problem) and _matches(item["backends"], row.backend)
                 and _matches(item.get("settings"), row.settings) and _matches(item.get("instances"), row.instance)
                 and _matches(item.get("formulations"), row.formulation) and _matches(item.get("statuses"), row.status)):
             return item

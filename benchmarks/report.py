@@ -17,23 +17,17 @@ from pathlib import Path
 
 import pandas as pd
 
-from benchmarks import document
-from benchmarks.aggregates import aggregate_table, performance_profiles
-from benchmarks.document import Figure, Heading, Table, Text
-from benchmarks.figures import FIGURES, PROFILE_TAUS, commit_label, performance_profile, trend
-from benchmarks.history import read_history
-from benchmarks.limitations import limitations_table
-from benchmarks.store import load_results
-from problems.errors import InputError
-from solvers.base import STATUSES
-
-
-def _fmt(value, digits: int = 4) -> str:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "-"
-    if isinstance(value, float):
-        return f"{value:.{digits}g}"
-    return str(value)
+from ocsuite.benchmarks import document
+from ocsuite.benchmarks.aggregates import aggregate_table, performance_profiles
+from ocsuite.benchmarks.document import Figure, Heading, Table, Text
+from ocsuite.benchmarks.document import fmt as _fmt
+from ocsuite.benchmarks.figures import PROFILE_TAUS, commit_label, performance_profile, trend
+from ocsuite.benchmarks.history import read_history
+from ocsuite.benchmarks.limitations import limitations_table
+from ocsuite.benchmarks.store import load_results
+from ocsuite.problems import get_problem, problem_names
+from ocsuite.problems.errors import InputError
+from ocsuite.solvers.base import STATUSES
 
 
 def _count(n: int, noun: str) -> str:
@@ -87,123 +81,6 @@ def instance_table(frame: pd.DataFrame, name: str) -> Table:
                                  "median objective"], rows)
 
 
-def slider_planning_table(frame: pd.DataFrame) -> list:
-    """Per instance, formulation, backend and smoother: the path scores."""
-    cols = ["metric_mean_max_stiffness_index", "metric_loss_vs_raw_pct", "metric_largest_step_mm",
-            "metric_step_limit_mm", "metric_velocity_limit_ratio", "metric_acceleration_limit_ratio",
-            "metric_jerk_limit_ratio", "metric_duration_s", "metric_path_deviation_max_mm",
-            "metric_failed_points"]
-    rows = []
-    keys = ["instance", "formulation", "backend", "settings", "smoother"]
-    for key, group in frame.groupby(keys, sort=True):
-        first = group.iloc[0]
-        rows.append([*key, f"{int(group['success'].sum())}/{len(group)}",
-                     _fmt(group["solve_time_s"].median() * 1e3)]
-                    + [_fmt(float(first[c])) if c in group and pd.notna(first[c]) else "-" for c in cols])
-    header = keys + ["success", "median solve (ms)", "mean eq. 10", "loss vs raw (%)", "largest step (mm)",
-                     "step limit (mm)", "|v|/V", "|a|/A", "|j|/J", "duration (s)", "path deviation (mm)",
-                     "failed points"]
-    return [document.table("slider_planning-paths", header, rows)]
-
-
-def region_table(frame: pd.DataFrame) -> list:
-    """Fig. 10: what the paper says of the region against what the suite finds."""
-    rows = []
-    verified = frame[frame.verified].sort_values(["instance", "backend", "settings", "repeat"])
-    for _, r in verified.drop_duplicates(["instance", "backend"]).iterrows():  # its first settings and repeat
-        rows.append([r.instance, r.backend,
-                     "inside the band between the left and right cylinder axes",
-                     f"{100 * r.metric_region_between_side_axes:.1f}% of region points inside the band (width {r.metric_side_axes_width:.4f})"])
-        rows.append([r.instance, r.backend,
-                     "a parallelogram: the two axes and two lines parallel to the middle cylinder",
-                     f"mismatch with that parallelogram {100 * r.metric_parallelogram_mismatch:.1f}% of its points; "
-                     f"middle-parallel lines at {r.metric_middle_line_low:.4f} and {r.metric_middle_line_high:.4f} from the middle axis"])
-        rows.append([r.instance, r.backend,
-                     "eq. 19 (beta diag(3, 1, gamma), 0 <= gamma <= 8) covers the region",
-                     f"closed form for every gamma in [{r.metric_family_gamma_low:g}, {r.metric_family_gamma_high:g}] with "
-                     f"diag({r.metric_family_a:g}, {r.metric_family_b:g}, gamma): {int(r.metric_family_lp_mismatch)} grid points "
-                     f"differ from the LP region; at gamma = 0 exactly every point qualifies (the diagonal is singular)"])
-    return [document.table("accommodation_region-paper", ["instance", "backend", "paper (Section 4.2)", "suite"], rows)]
-
-
-def cone_table(frame: pd.DataFrame) -> list:
-    """Section 2.4: the dominant fraction of the PSD cross-section, exact and sampled."""
-    from problems.accommodation import dominant_fraction_exact, dominant_fraction_sample
-
-    rows = []
-    for n in range(2, 7):
-        tilt = 0.0 if n <= 4 else 3.5
-        estimate, low, high = dominant_fraction_sample(n, 400_000, seed=n, tilt=tilt)
-        exact = dominant_fraction_exact(n)
-        rows.append([str(n), f"{exact:.6g}", f"{estimate:.6g}", f"[{low:.6g}, {high:.6g}]",
-                     "yes" if low <= exact <= high else "no", "uniform" if not tilt else f"det^{tilt:g} importance"])
-    return [document.table("inverse_accommodation-cones", ["n", "exact 1/Gamma_n((n+1)/2)", "sampled", "95% interval",
-                                                           "exact inside", "sampler"], rows)]
-
-
-def impulse_table(frame: pd.DataFrame) -> list:
-    """Per controller: the single instances, and the Monte-Carlo draws aggregated
-    (success = final error within the dead zone; error quantiles)."""
-    rows = []
-    frame = frame[frame["verified"]]
-    single = frame[~frame["instance"].str.contains("/draw=")]
-    for (instance, backend, smoother), g in single.groupby(["instance", "backend", "smoother"], sort=True):
-        r = g.iloc[0]
-        rows.append([instance, backend, smoother, f"{r.metric_final_error:.3g}", f"{r.metric_tail_error:.3g}",
-                     f"{r.metric_limit_cycle_pp:.3g}", f"{r.metric_d1:.3g}", _fmt(float(r.metric_settle_time_s)),
-                     str(int(r.metric_pulses)), str(int(r.metric_reactivations)),
-                     _fmt(float(r.get("metric_improvement_vs_pid_impulse", math.nan))),
-                     _fmt(float(r.metric_overshoot_pct))])
-    parts = [document.table("impulse_scheduling-controllers",
-                            ["instance", "controller", "smoother", "final |e|", "tail |e|", "limit cycle p-p", "d1",
-                             "settle (s)", "pulses", "re-activations", "x better than pid-impulse", "overshoot (%)"], rows)]
-    draws = frame[frame["instance"].str.contains("/draw=")].copy()
-    if len(draws):
-        draws["family"] = draws["instance"].str.split("/").str[0]
-        mc = []
-        for (family, backend), g in draws.groupby(["family", "backend"], sort=True):
-            e = g["metric_final_error"]
-            mc.append([family, backend, str(len(g)), f"{100 * g['metric_in_dead_zone'].mean():.1f}%",
-                       f"{e.quantile(0.5):.3g}", f"{e.quantile(0.9):.3g}", f"{e.max():.3g}",
-                       f"{g['metric_tail_error'].median():.3g}"])
-        parts.append(document.table("impulse_scheduling-monte-carlo",
-                                    ["Monte Carlo", "controller", "draws", "final error in dead zone", "median |e|",
-                                     "90% |e|", "max |e|", "median tail |e|"], mc))
-        verdicts = _schedule_verdicts(draws)
-        if verdicts:
-            parts.append(Text("\n".join(verdicts)))
-    return parts
-
-
-def _schedule_verdicts(draws: pd.DataFrame) -> list[str]:
-    """Where each optimal schedule is, or is not, as accurate as the limit-cycle offset."""
-    lines = []
-    for family, group in draws.groupby("family", sort=True):
-        offset = group[group.backend == "limit-cycle-offset"]
-        if offset.empty:
-            continue
-        base_rate, base_median = offset["metric_in_dead_zone"].mean(), offset["metric_final_error"].median()
-        for backend, g in group[group.backend.str.startswith("optimal-schedule")].groupby("backend", sort=True):
-            rate, median = g["metric_in_dead_zone"].mean(), g["metric_final_error"].median()
-            as_good = rate >= base_rate and median <= base_median
-            verdict = "at least as accurate as" if as_good else "less accurate than"
-            why = "" if as_good else (
-                " A likely reason, not isolated here: its displacement table is measured from rest, while in the"
-                " closed loop a pulse often starts with the bristles still loaded by the previous one and the PID"
-                " acting too, so the predicted displacements are off; and it waits for the mass to stop, which"
-                " costs time over the horizon.")
-            lines.append(f"- {family}: {backend} ends in the dead zone on {100 * rate:.0f}% of the draws "
-                         f"(median |e| {median:.3g}) against {100 * base_rate:.0f}% ({base_median:.3g}) for "
-                         f"limit-cycle-offset: {verdict} it.{why}")
-    return lines
-
-
-PROBLEM_TABLES = {"impulse_scheduling": ("Controllers", impulse_table),
-                  "slider_planning": ("Paths", slider_planning_table),
-                  "accommodation_region": ("Paper and suite", region_table),
-                  "inverse_accommodation": ("Cones (Section 2.4; n = 2 is 2/pi)", cone_table)}
-
-
 def environment_table(info: dict) -> Table:
     keys = ["run_id", "suite", "started_utc", "command", "git_commit", "git_dirty", "suite_hash", "python", "os",
             "cpu_model", "cores", "executor", "workers", "scheduler", "shard", "plugins"]
@@ -230,7 +107,7 @@ def history_blocks(history: pd.DataFrame, out_dir: Path) -> list:
 
 
 def compare_blocks(base_dir: Path, run_dir: Path) -> list:
-    from benchmarks.compare import Thresholds, compare, summary_blocks
+    from ocsuite.benchmarks.compare import Thresholds, compare, summary_blocks
 
     return [Heading(2, f"Comparison with {Path(base_dir).name}"),
             *summary_blocks(compare(base_dir, run_dir, Thresholds()), Thresholds(), level=3)]
@@ -238,7 +115,7 @@ def compare_blocks(base_dir: Path, run_dir: Path) -> list:
 
 def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFrame | None,
               out_dir: Path, base_dir: Path | None, run_dir: Path) -> list:
-    from benchmarks.claims import claims_table
+    from ocsuite.benchmarks.claims import claims_table
 
     blocks = [Heading(1, f"Run {info.get('run_id', '?')}: suite {info.get('suite', '?')}"),
               Text(f"{len(frame)} rows; commit {info.get('git_commit') or 'unknown'}"
@@ -251,9 +128,8 @@ def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFr
         blocks += [Heading(2, problem), Heading(3, "Backends"), backend_table(group, f"{problem}-backends"),
                    Heading(3, "Aggregates"), *aggregates_blocks(group, f"{problem}-aggregates"),
                    Heading(3, "Instances"), instance_table(group, f"{problem}-instances")]
-        if problem in PROBLEM_TABLES:
-            title, make = PROBLEM_TABLES[problem]
-            blocks += [Heading(3, title), *make(group)]
+        if problem in problem_names():
+            blocks += get_problem(problem).report_blocks(group)
         if figures.get(problem):
             blocks += [Heading(3, "Figures"), *(Figure(title, path) for title, path in figures[problem])]
     blocks += [Heading(2, "Claims of the papers"),
@@ -264,7 +140,7 @@ def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFr
                Text("Every backend and settings profile below 100% success, with the cause of its failed rows: "
                     "solver (a limit or defect of the solver), formulation (a formulation the solver cannot "
                     "accept, kept on purpose) or suite (ours, not yet fixed), and the evidence "
-                    "(problems/triage/known_limitations.toml). 'not triaged' means no known cause covers the rows."),
+                    "(the known_limitations.toml of each paper package). 'not triaged' means no known cause covers the rows."),
                limitations_table(frame)]
     if history is not None and len(history):
         blocks += history_blocks(history, out_dir)
@@ -284,8 +160,8 @@ def write_report(run_dir: Path, out: Path | None = None, base: Path | None = Non
         raise InputError(f"--out: {out_dir} is (inside) a file; expected a directory")
     history = read_history(Path(run_dir), info)
     out_dir.mkdir(parents=True, exist_ok=True)
-    figures = {problem: draw(frame, Path(run_dir), out_dir)
-               for problem, draw in FIGURES.items() if problem in set(frame["problem"])}
+    figures = {problem: get_problem(problem).figures(frame, Path(run_dir), out_dir)
+               for problem in sorted(set(frame["problem"])) if problem in problem_names()}
     profiles = {problem: performance_profiles(frame[frame["problem"] == problem], PROFILE_TAUS)
                 for problem in sorted(set(frame["problem"]))}
     for problem, profile in profiles.items():

@@ -21,8 +21,8 @@ from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Callable
 
-from benchmarks.store import RunStore
-from benchmarks.worker import base_row, group_key
+from ocsuite.benchmarks.store import Instances, RunStore
+from ocsuite.benchmarks.records import Case, Row
 
 log = logging.getLogger("ocsuite")
 
@@ -57,19 +57,20 @@ def c_output_to(path: str):
 def _worker_main(conn, plugins: list[str], output_path: str | None) -> None:
     if output_path:
         redirect_c_output(output_path)
-    import solvers
-    from benchmarks.worker import Cache, run_case
+    from ocsuite import solvers
+    from ocsuite.benchmarks.worker import Cache, run_case
 
     solvers.load_plugins(plugins)
     cache = Cache()
     while True:
         try:
-            case = conn.recv()
+            message = conn.recv()
         except (EOFError, OSError):
             return
-        if case is None:
+        if message is None:
             return
-        conn.send(run_case(case, cache))
+        case, instance = message
+        conn.send(run_case(case, instance, cache))
 
 
 class _Worker:
@@ -78,13 +79,13 @@ class _Worker:
         self.process = ctx.Process(target=_worker_main, args=(child, plugins, output_path), daemon=True)
         self.process.start()
         child.close()
-        self.case: dict | None = None
+        self.case: Case | None = None
         self.sent_at = 0.0
         self.key: tuple | None = None
 
-    def send(self, case: dict) -> None:
-        self.case, self.sent_at, self.key = case, time.perf_counter(), group_key(case)
-        self.conn.send(case)
+    def send(self, case: Case, instances: Instances) -> None:
+        self.case, self.sent_at, self.key = case, time.perf_counter(), case.group
+        self.conn.send((case, instances.of(case)))
 
     def kill(self) -> None:
         if self.process.is_alive():
@@ -110,12 +111,12 @@ class RunStats:
     overhead_s: list[float] = field(default_factory=list)
     statuses: dict = field(default_factory=dict)
 
-    def record(self, row: dict, store: RunStore, progress: Callable[[dict], None] | None) -> None:
+    def record(self, row: Row, store: RunStore, progress: Callable[[Row], None] | None) -> None:
         """Store a finished case's row, count it, log it and report it to the progress bar."""
         store.append(row)
         self.cases += 1
-        self.statuses[row["status"]] = self.statuses.get(row["status"], 0) + 1
-        log.info("%s: %s (solve %.3g s)", row["case_id"], row["status"], row.get("solve_time_s") or float("nan"))
+        self.statuses[row.status] = self.statuses.get(row.status, 0) + 1
+        log.info("%s: %s (solve %.3g s)", row.case_id, row.status, row.solve_time_s)
         if progress:
             progress(row)
 
@@ -130,15 +131,15 @@ class CaseQueue:
     from its previous working set) then give the same rows in every run.
     """
 
-    def __init__(self, cases: list[dict]):
+    def __init__(self, cases: list[Case]):
         self.groups: OrderedDict[tuple, deque] = OrderedDict()
         for case in cases:
-            self.groups.setdefault(group_key(case), deque()).append(case)
+            self.groups.setdefault(case.group, deque()).append(case)
 
     def __bool__(self) -> bool:
         return bool(self.groups)
 
-    def take(self, own: tuple | None, held: set) -> dict | None:
+    def take(self, own: tuple | None, held: set) -> Case | None:
         """The next case of the worker's own group, else the first case of a group that no
         other worker holds; None when every group left is held by another worker."""
         if own in self.groups:
@@ -157,13 +158,13 @@ class CaseQueue:
 def _context():
     if sys.platform.startswith("linux"):
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["benchmarks.worker"])
+        ctx.set_forkserver_preload(["ocsuite.benchmarks.worker"])
         return ctx
     return mp.get_context("spawn")
 
 
-def run_local(cases: list[dict], store: RunStore, jobs: int = 1, plugins: list[str] | None = None,
-              progress: Callable[[dict], None] | None = None) -> RunStats:
+def run_local(cases: list[Case], store: RunStore, instances: Instances, jobs: int = 1,
+              plugins: list[str] | None = None, progress: Callable[[Row], None] | None = None) -> RunStats:
     """Run ``cases`` on ``jobs`` worker processes, appending each row to ``store``."""
     stats = RunStats()
     if not cases:
@@ -174,16 +175,17 @@ def run_local(cases: list[dict], store: RunStore, jobs: int = 1, plugins: list[s
     queue = CaseQueue(cases)
     workers = [_Worker(ctx, plugins, output) for _ in range(max(1, min(jobs, len(cases))))]
 
-    def finish(worker: _Worker, row: dict) -> None:
+    def finish(worker: _Worker, row: Row) -> None:
         elapsed = time.perf_counter() - worker.sent_at
-        if row.get("wall_time_s") is not None and row["status"] not in ("timeout", "crashed"):
-            stats.overhead_s.append(elapsed - row["wall_time_s"])
+        if row.status not in ("timeout", "crashed"):
+            stats.overhead_s.append(elapsed - row.wall_time_s)
         worker.case = None
         stats.record(row, store, progress)
 
-    def failed_row(worker: _Worker, status: str, message: str) -> dict:
-        row = base_row(worker.case)
-        row.update(status=status, message=message, wall_time_s=time.perf_counter() - worker.sent_at)
+    def failed_row(worker: _Worker, status: str, message: str) -> Row:
+        row = Row.for_case(worker.case)
+        row.status, row.message = status, message
+        row.finish(time.perf_counter() - worker.sent_at)
         return row
 
     try:
@@ -193,10 +195,10 @@ def run_local(cases: list[dict], store: RunStore, jobs: int = 1, plugins: list[s
                     held = {w.key for w in workers if w is not worker}
                     case = queue.take(worker.key, held)
                     if case is not None:
-                        worker.send(case)
+                        worker.send(case, instances)
             busy = [w for w in workers if w.case is not None]
             now = time.perf_counter()
-            deadline = min(w.sent_at + w.case["timeout_s"] for w in busy)
+            deadline = min(w.sent_at + w.case.timeout_s for w in busy)
             ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy],
                          timeout=max(0.0, deadline - now))
             for index, worker in enumerate(workers):
@@ -214,8 +216,8 @@ def run_local(cases: list[dict], store: RunStore, jobs: int = 1, plugins: list[s
                     worker.process.join(1)
                     code = worker.process.exitcode
                     row = failed_row(worker, "crashed", f"worker process died (exit code {code})")
-                elif time.perf_counter() >= worker.sent_at + worker.case["timeout_s"]:
-                    row = failed_row(worker, "timeout", f"no answer within {worker.case['timeout_s']:g} s; worker killed")
+                elif time.perf_counter() >= worker.sent_at + worker.case.timeout_s:
+                    row = failed_row(worker, "timeout", f"no answer within {worker.case.timeout_s:g} s; worker killed")
                 else:
                     continue
                 worker.kill()

@@ -1,6 +1,8 @@
 """The result store: one directory per run.
 
-``rows.jsonl`` gets one line per finished case, flushed as soon as the case ends, so
+``cases.json`` holds the planned matrix: the instance files it reads (name, path and
+SHA-256) and the cases, each referring to its instance by file and name. ``rows.jsonl``
+gets one line per finished case, flushed as soon as the case ends, so
 a run killed at any moment keeps every finished case; ``results.parquet`` and
 ``results.csv`` are rewritten atomically from it (at most once a second while the
 run goes, and at the end). ``cases.json`` holds the planned matrix so that
@@ -21,9 +23,10 @@ import hashlib
 
 import numpy as np
 
-from benchmarks.worker import ARTIFACTS_KEY, CORE_COLUMNS, EXTRA_COLUMNS
-from problems import get_problem, problem_names
-from problems.errors import InputError
+from ocsuite.benchmarks.records import CORE_COLUMNS, EXTRA_COLUMNS, SCHEMA_VERSION, Case, Row, Source
+from ocsuite.problems import get_problem, problem_names
+from ocsuite.problems.errors import InputError
+from ocsuite.problems.instances import Instance, bundled_files, load_instance_file
 
 
 def _json_default(value):
@@ -52,13 +55,41 @@ def rows_to_frame(rows: list[dict]) -> pd.DataFrame:
         if col in frame:
             frame[col] = frame[col].fillna(False).astype(bool)
     for problem in sorted(frame["problem"].dropna().unique()) if "problem" in frame else []:
-        derive = getattr(get_problem(problem), "derive", None) if problem in problem_names() else None
-        if derive is not None:
-            frame = derive(frame)
+        if problem in problem_names():
+            frame = get_problem(problem).derive(frame)
     metrics = sorted(c for c in frame.columns if c.startswith("metric_"))
     others = sorted(c for c in frame.columns if c not in CORE_COLUMNS + EXTRA_COLUMNS and c not in metrics)
     columns = [c for c in CORE_COLUMNS + EXTRA_COLUMNS if c in frame.columns] + others + metrics
     return frame.reindex(columns=columns)
+
+
+class Instances:
+    """The instances of a run's cases, read from the instance files the run planned (a
+    bundled file from the installed paper package, whatever machine planned the run; any
+    other from the path it was read from). A file whose contents changed since is refused:
+    its cases would not be the ones planned."""
+
+    def __init__(self, sources: dict[str, Source]):
+        self._by_key: dict[tuple[str, str], Instance] = {}
+        for name, source in sources.items():
+            path = bundled_files().get(name) if not source.path else Path(source.path)
+            if path is None or not path.is_file():
+                raise InputError(f"{source.path or name}: instance file of this run not found (planned as {name})")
+            if Source.of(name, path).sha256 != source.sha256:
+                raise InputError(f"{path}: the instance file changed since the run was planned "
+                                 "(its SHA-256 differs); expected the file the run was planned from")
+            for instance in load_instance_file(path):
+                self._by_key[(name, instance.name)] = Instance(instance.problem, instance.name, instance.data, name)
+
+    @classmethod
+    def given(cls, instances: list[Instance]) -> "Instances":
+        """Instances made in memory (a benchmark script's variations), not read from files."""
+        table = cls({})
+        table._by_key = {(i.source, i.name): i for i in instances}
+        return table
+
+    def of(self, case: Case) -> Instance:
+        return self._by_key[(case.source, case.instance)]
 
 
 class RunStore:
@@ -80,13 +111,16 @@ class RunStore:
             raise InputError(f"--out: {directory} already holds a run (use --resume {directory} to finish it)")
 
     @classmethod
-    def create(cls, directory: Path, cases: list[dict], run_info: dict) -> "RunStore":
+    def create(cls, directory: Path, cases: list[Case], sources: dict[str, Source], run_info: dict) -> "RunStore":
         directory = Path(directory)
         cls.check_new(directory)
         directory.mkdir(parents=True, exist_ok=True)
         store = cls(directory)
-        write_json_atomic(directory / "cases.json", cases)
-        write_json_atomic(directory / "run.json", run_info)
+        write_json_atomic(directory / "cases.json", {
+            "schema_version": SCHEMA_VERSION,
+            "sources": {name: {"path": s.path, "sha256": s.sha256} for name, s in sorted(sources.items())},
+            "cases": [c.to_dict() for c in cases]})
+        write_json_atomic(directory / "run.json", {**run_info, "schema_version": SCHEMA_VERSION})
         store.rows_path.touch()
         return store
 
@@ -107,14 +141,36 @@ class RunStore:
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
             raise InputError(f"{self.dir / name}: not a readable JSON file ({type(err).__name__})") from None
         if not isinstance(doc, kind):
-            raise InputError(f"{self.dir / name}: expected a JSON {kind.__name__}")
+            kinds = kind if isinstance(kind, tuple) else (kind,)
+            raise InputError(f"{self.dir / name}: expected a JSON {' or '.join(k.__name__ for k in kinds)}")
         return doc
 
-    def cases(self) -> list[dict]:
-        cases = self._json("cases.json", list)
+    def _matrix(self) -> dict:
+        doc = self._json("cases.json", (dict, list))
+        if not isinstance(doc, dict) or doc.get("schema_version") != SCHEMA_VERSION:
+            found = doc.get("schema_version", 1) if isinstance(doc, dict) else 1
+            raise InputError(f"{self.dir / 'cases.json'}: a run directory of schema version {found}; this ocsuite "
+                             f"resumes and merges schema version {SCHEMA_VERSION} only (run the suite again)")
+        cases = doc.get("cases")
         if not cases or not all(isinstance(c, dict) and "case_id" in c for c in cases):
             raise InputError(f"{self.dir / 'cases.json'}: expected a non-empty list of cases")
-        return cases
+        return doc
+
+    def cases(self) -> list[Case]:
+        try:
+            return [Case.from_dict(c) for c in self._matrix()["cases"]]
+        except TypeError as err:
+            raise InputError(f"{self.dir / 'cases.json'}: expected cases of schema version {SCHEMA_VERSION} ({err})") from None
+
+    def sources(self) -> dict[str, Source]:
+        try:
+            return {name: Source(name, s["path"], s["sha256"]) for name, s in self._matrix().get("sources", {}).items()}
+        except (TypeError, KeyError) as err:
+            raise InputError(f"{self.dir / 'cases.json'}: expected sources with a path and a sha256 ({err})") from None
+
+    def instances(self) -> Instances:
+        """The instances of this run's cases, read from its instance files."""
+        return Instances(self.sources())
 
     def run_info(self) -> dict:
         return self._json("run.json", dict)
@@ -126,7 +182,7 @@ class RunStore:
 
     def record_completeness(self) -> bool:
         """Write into run.json how many planned cases have a row, and whether that is all."""
-        planned = {c["case_id"] for c in self.cases()}
+        planned = {c.case_id for c in self.cases()}
         done = self.done_case_ids() & planned
         complete = done == planned
         self.update_run_info(cases_planned=len(planned), cases_done=len(done), complete=complete)
@@ -160,15 +216,18 @@ class RunStore:
     def artifact_path(self, case_id: str) -> Path:
         return self.dir / "artifacts" / f"{hashlib.sha1(case_id.encode()).hexdigest()[:16]}.npz"
 
-    def append(self, row: dict) -> None:
-        artifacts = row.pop(ARTIFACTS_KEY, None)
-        if artifacts:
-            path = self.artifact_path(row["case_id"])
-            path.parent.mkdir(exist_ok=True)
-            tmp = path.with_suffix(".tmp.npz")
-            np.savez_compressed(tmp, **artifacts)
-            os.replace(tmp, path)
-            row["artifact"] = str(path.relative_to(self.dir))
+    def append(self, row: Row | dict) -> None:
+        """Store one row: its arrays beside it, its record as one flushed line."""
+        if isinstance(row, Row):
+            record = row.to_record()
+            if row.artifacts:
+                path = self.artifact_path(row.case_id)
+                path.parent.mkdir(exist_ok=True)
+                tmp = path.with_suffix(".tmp.npz")
+                np.savez_compressed(tmp, **row.artifacts)
+                os.replace(tmp, path)
+                record["artifact"] = str(path.relative_to(self.dir))
+            row = record
         if self._fh is None:
             self._fh = self.rows_path.open("a", encoding="utf-8")
         clean = {k: _clean(v) for k, v in row.items()}
@@ -231,17 +290,20 @@ def merge_runs(out: Path, shards: list[Path], allow_incomplete: bool = False) ->
     if len(hashes) != 1:
         raise InputError(f"{shards[0]}: the shards come from different suite files (suite_hash differs)")
     for path, store in zip(shards, stores):
-        missing = len({c["case_id"] for c in store.cases()} - store.done_case_ids())
+        missing = len({c.case_id for c in store.cases()} - store.done_case_ids())
         if missing and not allow_incomplete:
             raise InputError(f"{path}: {missing} of its cases have no row yet (finish it with "
                              f"ocsuite run --resume {path}, or merge with --allow-incomplete)")
-    cases, rows, seen = [], [], set()
+    cases, rows, seen, sources = [], [], set(), {}
     for path, store in zip(shards, stores):
         for case in store.cases():
-            if case["case_id"] in seen:
-                raise InputError(f"{path}: case {case['case_id']!r} is also in another shard; expected disjoint shards")
-            seen.add(case["case_id"])
+            if case.case_id in seen:
+                raise InputError(f"{path}: case {case.case_id!r} is also in another shard; expected disjoint shards")
+            seen.add(case.case_id)
             cases.append(case)
+        for name, source in store.sources().items():
+            if sources.setdefault(name, source).sha256 != source.sha256:
+                raise InputError(f"{path}: instance file {name} differs from another shard's (SHA-256)")
         rows += store._rows
     info = dict(infos[0])
     slices = {i.get("shard") for i in infos}
@@ -249,7 +311,7 @@ def merge_runs(out: Path, shards: list[Path], allow_incomplete: bool = False) ->
     whole = count.isdigit() and slices == {f"{k}/{count}" for k in range(1, int(count) + 1)}
     info.update(shard=None if whole else "merged", history=bool(whole and all(i.get("history") for i in infos)))
     info["merged_from"] = [{"run_id": i.get("run_id"), "shard": i.get("shard"), "command": i.get("command")} for i in infos]
-    merged = RunStore.create(Path(out), cases, info)
+    merged = RunStore.create(Path(out), cases, sources, info)
     for path, store in zip(shards, stores):
         if (store.dir / "artifacts").is_dir():
             shutil.copytree(store.dir / "artifacts", merged.dir / "artifacts", dirs_exist_ok=True)

@@ -13,15 +13,16 @@ import fnmatch
 import hashlib
 import json
 import zlib
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
-import solvers
-from problems import get_problem
-from problems.errors import InputError
-from problems.instances import (INSTANCE_DIR, Instance, load_instance_file, read_toml,
+from ocsuite import solvers
+from ocsuite.benchmarks.records import Case, Source
+from ocsuite.problems import get_problem
+from ocsuite.problems.errors import InputError
+from ocsuite.problems.instances import (Instance, bundled_file, bundled_files, load_instance_file, read_toml,
                                 validate)
-from solvers.base import SETTINGS
+from ocsuite.solvers.base import SETTINGS
 
 SUITE_DIR = Path(__file__).resolve().parent
 DEFAULT_SUITE = "smoke"
@@ -87,11 +88,12 @@ def resolve_suite(name_or_path: str) -> Path:
 
 
 def resolve_problem_file(value: str, base: Path) -> Path:
-    """Relative to the suite file, else a bundled instance file under problems/."""
+    """Relative to the suite file, else a bundled instance file of a registered problem
+    (by its file name, or ``<paper package>/<file>``)."""
     path = Path(value)
     if path.is_absolute() or (base / path).is_file():
         return path if path.is_absolute() else base / path
-    return INSTANCE_DIR / path
+    return bundled_file(value) or base / path
 
 
 def _check_names(where: str, names: list[str], known: list[str], what: str) -> None:
@@ -101,7 +103,7 @@ def _check_names(where: str, names: list[str], known: list[str], what: str) -> N
 
 
 def check_selection(sel: Selection) -> None:
-    from problems import problem_names
+    from ocsuite.problems import problem_names
 
     for flag, names in (("--problem", sel.problems), ("--instance", sel.instances), ("--backend", sel.backends),
                         ("--settings", sel.settings), ("--smoother", sel.smoothers)):
@@ -121,9 +123,9 @@ def case_id(problem: str, instance: str, formulation: str, backend: str, setting
 
 def formulation_version(inst: Instance, formulation: str) -> str:
     """A hash of what a case's formulation is made of: the problem, its
-    ``FORMULATION_VERSION``, the formulation's name and the instance's data. Two runs
+    ``formulation_version``, the formulation's name and the instance's data. Two runs
     whose rows share it solved the same problem; ``ocsuite compare`` keeps the others apart."""
-    doc = {"problem": inst.problem, "version": get_problem(inst.problem).FORMULATION_VERSION,
+    doc = {"problem": inst.problem, "version": get_problem(inst.problem).formulation_version,
            "formulation": formulation, "data": inst.data}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 
@@ -132,8 +134,8 @@ def _seed(base: int, cid: str) -> int:
     return (zlib.crc32(cid.encode()) ^ base) & 0x7FFFFFFF
 
 
-def expand_entry(problem_path: Path, instances: list[Instance], entry: dict, sel: Selection,
-                 suite: str, repeats: int, timeout_s: float, seed: int, where: str) -> list[dict]:
+def expand_entry(instances: list[Instance], entry: dict, sel: Selection,
+                 suite: str, repeats: int, timeout_s: float, seed: int, where: str) -> list[Case]:
     all_backends = sorted(solvers.backends())
     all_smoothers = sorted(solvers.smoother_registry())
     backend_names = entry.get("backends", all_backends)
@@ -166,43 +168,38 @@ def expand_entry(problem_path: Path, instances: list[Instance], entry: dict, sel
         for formulation in problem.formulations(inst):
             if wanted and formulation not in wanted:
                 continue
-            kinds = problem.formulation_kind(formulation)
-            kinds = {kinds} if isinstance(kinds, str) else set(kinds)
+            kinds = problem.formulation_kinds(formulation)
             version = formulation_version(inst, formulation)
             for backend in backend_names:
                 if not kinds & set(solvers.get_backend(backend).kinds):
                     continue
                 for setting in settings:
                     for smoother in smoother_names:
-                        if problem.MOTION_KIND not in solvers.get_smoother(smoother).kinds:
+                        if problem.motion_kind not in solvers.get_smoother(smoother).kinds:
                             continue
                         for repeat in range(repeats):
                             cid = case_id(inst.problem, inst.name, formulation, backend, setting, smoother, repeat)
-                            cases.append({
-                                "case_id": cid, "suite": suite, "problem": inst.problem,
-                                "instance": asdict(inst), "formulation": formulation,
-                                "backend": backend, "settings": setting, "smoother": smoother,
-                                "repeat": repeat, "seed": _seed(seed, cid), "timeout_s": timeout_s,
-                                "formulation_version": version,
-                            })
+                            cases.append(Case(
+                                case_id=cid, suite=suite, problem=inst.problem, instance=inst.name,
+                                source=inst.source, formulation=formulation, backend=backend,
+                                settings=setting, smoother=smoother, repeat=repeat, seed=_seed(seed, cid),
+                                timeout_s=timeout_s, formulation_version=version))
     return cases
 
 
-def shard_cases(cases: list[dict], k: int, n: int, costs: dict[str, float] | None = None) -> list[dict]:
+def shard_cases(cases: list[Case], k: int, n: int, costs: dict[str, float] | None = None) -> list[Case]:
     """The k-th of n slices of a case matrix, in plan order. A slice holds whole solver
     groups (a group is never split, so every slice builds and warms up the same solvers
     as the full run); groups go, largest expected cost first, to the slice with the least
     cost so far. A group's cost is its case count, or with ``costs`` (case id -> seconds,
     from a previous run) the sum of its cases' times, a case without one costing the
     median of the others."""
-    from benchmarks.worker import group_key
-
-    groups: dict[tuple, list[dict]] = {}
+    groups: dict[tuple, list[Case]] = {}
     for case in cases:
-        groups.setdefault(group_key(case), []).append(case)
+        groups.setdefault(case.group, []).append(case)
     known = sorted(costs.values()) if costs else []
     fallback = known[len(known) // 2] if known else 1.0
-    cost = {key: sum((costs or {}).get(c["case_id"], fallback) if costs else 1.0 for c in members)
+    cost = {key: sum((costs or {}).get(c.case_id, fallback) if costs else 1.0 for c in members)
             for key, members in groups.items()}
     first = {key: index for index, key in enumerate(groups)}
     loads = [0.0] * n
@@ -211,14 +208,15 @@ def shard_cases(cases: list[dict], k: int, n: int, costs: dict[str, float] | Non
         target = min(range(n), key=lambda i: (loads[i], i))
         slice_of[key] = target
         loads[target] += cost[key]
-    return [c for c in cases if slice_of[group_key(c)] == k - 1]
+    return [c for c in cases if slice_of[c.group] == k - 1]
 
 
 @dataclass
 class Plan:
     suite: str
-    cases: list[dict]
-    files: list[Path]
+    cases: list[Case]
+    files: list[Path]  # the suite file (if any) and the instance files
+    sources: dict[str, Source] = field(default_factory=dict)  # instance files by source name
     history: bool = False  # a complete run appends its summary to the history table
 
     def fingerprint(self) -> str:
@@ -236,7 +234,8 @@ def plan_suite(suite_ref: str, sel: Selection) -> Plan:
     repeats = sel.repeats or doc.get("repeats", 1)
     timeout_s = sel.timeout_s or doc.get("timeout_s", 60.0)
     files = [path]
-    cases: list[dict] = []
+    sources: dict[str, Source] = {}
+    cases: list[Case] = []
     for index, entry in enumerate(doc["entry"]):
         where = f"{path}: entry[{index}]"
         problem_path = resolve_problem_file(entry["problem_file"], path.parent)
@@ -244,37 +243,48 @@ def plan_suite(suite_ref: str, sel: Selection) -> Plan:
             raise InputError(f"{where}.problem_file: file not found: {entry['problem_file']}")
         files.append(problem_path)
         instances = load_instance_file(problem_path)
-        cases += expand_entry(problem_path, instances, entry, sel, doc["name"], repeats,
+        if instances:
+            name = instances[0].source
+            sources[name] = Source.of(name, problem_path, bundled=name in bundled_files())
+        cases += expand_entry(instances, entry, sel, doc["name"], repeats,
                               timeout_s, doc.get("seed", 0), where)
-    return Plan(doc["name"], _unique(cases, path), files, history=doc.get("history", False) and sel.is_everything())
+    cases = _unique(cases, path)
+    used = {c.source for c in cases}
+    return Plan(doc["name"], cases, files, {k: v for k, v in sources.items() if k in used},
+                history=doc.get("history", False) and sel.is_everything())
 
 
 def plan_problem_files(paths: list[str], sel: Selection) -> Plan:
     """Every instance of user-written instance files, with all compatible backends."""
     check_selection(sel)
-    cases: list[dict] = []
+    cases: list[Case] = []
     files = []
+    sources: dict[str, Source] = {}
     for value in paths:
         path = Path(value)
         instances = load_instance_file(path)
         files.append(path)
-        cases += expand_entry(path, instances, {}, sel, "problem-file", sel.repeats or 1,
+        if instances:
+            name = instances[0].source
+            sources[name] = Source.of(name, path, bundled=name in bundled_files())
+        cases += expand_entry(instances, {}, sel, "problem-file", sel.repeats or 1,
                               sel.timeout_s or 60.0, 0, str(path))
-    return Plan("problem-file", _unique(cases, files[0] if files else Path(".")), files)
+    cases = _unique(cases, files[0] if files else Path("."))
+    used = {c.source for c in cases}
+    return Plan("problem-file", cases, files, {k: v for k, v in sources.items() if k in used})
 
 
-def _unique(cases: list[dict], where: Path) -> list[dict]:
+def _unique(cases: list[Case], where: Path) -> list[Case]:
     """Drop a case listed twice by the same file; refuse two files with one instance name."""
     seen: dict[str, str] = {}
     out = []
     for case in cases:
-        source = case["instance"]["source"]
-        if case["case_id"] in seen:
-            if seen[case["case_id"]] != source:
-                raise InputError(f"{source}: instance {case['instance']['name']!r} is also in {seen[case['case_id']]}; "
+        if case.case_id in seen:
+            if seen[case.case_id] != case.source:
+                raise InputError(f"{case.source}: instance {case.instance!r} is also in {seen[case.case_id]}; "
                                  "expected instance names unique across the files of a run")
             continue
-        seen[case["case_id"]] = source
+        seen[case.case_id] = case.source
         out.append(case)
     if not out:
         raise InputError(f"{where}: the selection matches no case (check --problem, --instance, --backend, --settings, --smoother)")

@@ -1,33 +1,53 @@
-"""Paper problems: models, problem definitions and their declarative instance files.
+"""Paper problems: the problem interface (:mod:`ocsuite.problems.base`), instance files,
+formulations, and one package per paper (``cable_robot``, ``accommodation``, ``friction``).
 
-A problem module exposes ``NAME``, ``FORMULATION_VERSION`` (bumped when its model, a
-formulation or its verification changes), ``MOTION_KIND`` (what its smoothers receive),
-``SCHEMA`` (JSON schema of its instance file), ``expand(doc, source) -> [Instance]``,
-``formulations(instance)``, ``formulation_kind(formulation)``,
-``formulation_key(instance, formulation)`` (equal keys share one built solver),
-``objective_sense(instance)``, ``build(instance, formulation)`` (a formulation of
-problems.formulation), ``data(instance, formulation)``, ``verify(instance, formulation,
-x) -> Verification``, ``motion(instance, formulation, x)`` and ``score_motion(instance,
-formulation, x, trajectory)``. Problems know nothing about backends.
+Problems are found through the entry-point group ``ocsuite.problems``: each entry point
+names a :class:`~ocsuite.problems.base.Problem` object. The bundled problems register
+there too (``pyproject.toml``), so another distribution adds a paper the same way,
+without touching this repository.
 """
 
 from __future__ import annotations
 
-import importlib
-from types import ModuleType
+if __name__ != "ocsuite.problems":  # the folder is a part of ocsuite, not a package of its own
+    raise ImportError(f"{__name__}: import ocsuite.problems instead (install the ocsuite distribution)")
 
-PROBLEMS = {
-    "stiffness_shaping": "problems.stiffness_shaping",
-    "slider_planning": "problems.slider_planning",
-    "inverse_accommodation": "problems.inverse_accommodation",
-    "accommodation_region": "problems.accommodation_region",
-    "impulse_scheduling": "problems.impulse_scheduling",
-}
+from functools import lru_cache
+from importlib.metadata import entry_points
+
+from ocsuite.problems.errors import InputError
+
+ENTRY_POINT_GROUP = "ocsuite.problems"
+
+
+@lru_cache(maxsize=1)
+def _registry() -> dict:
+    from ocsuite.problems.base import Problem
+
+    found: dict[str, Problem] = {}
+    for point in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda p: (p.name, p.value)):
+        try:
+            problem = point.load()
+        except Exception as err:  # a broken third-party package: one line, not a traceback
+            raise InputError(f"entry point {ENTRY_POINT_GROUP}:{point.name} ({point.value}): cannot load it "
+                             f"({type(err).__name__}: {err})") from None
+        if not isinstance(problem, Problem):
+            raise InputError(f"entry point {ENTRY_POINT_GROUP}:{point.name} ({point.value}): expected a Problem object")
+        if problem.name in found and found[problem.name] is not problem:
+            raise InputError(f"entry point {ENTRY_POINT_GROUP}:{point.name}: problem name {problem.name!r} "
+                             "is registered twice")
+        found[problem.name] = problem
+    return dict(sorted(found.items()))
+
+
+def problems() -> dict:
+    """Every registered problem, by name."""
+    return dict(_registry())
 
 
 def problem_names() -> list[str]:
-    return list(PROBLEMS)
+    return list(_registry())
 
 
-def get_problem(name: str) -> ModuleType:
-    return importlib.import_module(PROBLEMS[name])
+def get_problem(name: str):
+    return _registry()[name]

@@ -16,14 +16,13 @@ from typing import Any, Iterable
 
 import jsonschema
 
-from problems.errors import InputError
+from ocsuite.problems.errors import InputError
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-INSTANCE_DIR = Path(__file__).resolve().parent
 
 
 @dataclass(frozen=True)
@@ -153,7 +152,7 @@ def merged_instances(doc: dict, source: str, required: Iterable[str]):
 
 def load_instance_file(path: str | Path) -> list[Instance]:
     """Read, validate and expand one instance file."""
-    from problems import get_problem, problem_names
+    from ocsuite.problems import get_problem, problem_names
 
     path = Path(path)
     doc = read_toml(path)
@@ -163,7 +162,7 @@ def load_instance_file(path: str | Path) -> list[Instance]:
             f"{path}: problem: expected one of {', '.join(map(repr, problem_names()))}, got {_describe(name)}"
         )
     problem = get_problem(name)
-    validate(doc, problem.SCHEMA, path)
+    validate(doc, problem.schema, path)
     instances = problem.expand(doc, source_name(path))
     names = [inst.name for inst in instances]
     duplicate = next((n for n in names if names.count(n) > 1), None)
@@ -173,13 +172,35 @@ def load_instance_file(path: str | Path) -> list[Instance]:
 
 
 def source_name(path: Path) -> str:
-    """How rows and messages name an instance file: a bundled one as ``problems/<file>``
-    (the same on every machine), any other as it was given."""
-    try:
-        return str(Path("problems") / path.resolve().relative_to(INSTANCE_DIR.resolve()))
-    except ValueError:
-        return str(path)
+    """How rows and messages name an instance file: a bundled one as
+    ``<paper package>/<file>`` (the same on every machine), any other as it was given."""
+    resolved = Path(path).resolve()
+    for name, bundled in bundled_files().items():
+        if bundled.resolve() == resolved:
+            return name
+    return str(path)
+
+
+def bundled_files() -> dict[str, Path]:
+    """Every registered problem's bundled instance files, by their source name."""
+    from ocsuite.problems import problems
+
+    files = {}
+    for problem in problems().values():
+        for file in problem.instance_files:
+            files[f"{problem.package_dir.name}/{file}"] = problem.package_dir / file
+    return dict(sorted(files.items()))
+
+
+def bundled_file(name: str) -> Path | None:
+    """A bundled instance file by its source name (``cable_robot/stiffness_shaping.toml``)
+    or its file name alone (``stiffness_shaping.toml``); None if there is none."""
+    files = bundled_files()
+    if name in files:
+        return files[name]
+    matches = [path for key, path in files.items() if key.split("/")[-1] == name]
+    return matches[0] if len(matches) == 1 else None
 
 
 def bundled_instance_files() -> list[Path]:
-    return sorted(INSTANCE_DIR.glob("*.toml"))
+    return list(bundled_files().values())

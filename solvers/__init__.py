@@ -1,18 +1,27 @@
 """Backends and smoothers behind one registry.
 
-Each backend family lives in its own module and lists its instances in ``BACKENDS``;
-the registry below says what exists and what is installed. Extra modules (for
-example test-only backends) are loaded with :func:`load_plugins`, or from the
-comma-separated module names in the ``OCSUITE_PLUGINS`` environment variable.
+Each backend family lives in its own module and lists its instances in ``BACKENDS``.
+Families register through the entry-point group ``ocsuite.backends`` (each entry point
+names a ``BACKENDS`` list), the bundled ones included, so another distribution adds a
+backend without touching this repository; the registry says what exists and what is
+installed. Extra modules (for example test-only backends) are loaded with
+:func:`load_plugins`, or from the comma-separated module names in the
+``OCSUITE_PLUGINS`` environment variable.
 """
 
 from __future__ import annotations
 
+if __name__ != "ocsuite.solvers":  # the folder is a part of ocsuite, not a package of its own
+    raise ImportError(f"{__name__}: import ocsuite.solvers instead (install the ocsuite distribution)")
+
 import importlib
 import os
+from importlib.metadata import entry_points
 
-from solvers import casadi_nlp, controllers, qp, scipy_nlp, smoothers
-from solvers.base import Backend
+from ocsuite.solvers import smoothers
+from ocsuite.solvers.base import Backend
+
+ENTRY_POINT_GROUP = "ocsuite.backends"
 
 PLUGIN_ENV = "OCSUITE_PLUGINS"
 _BACKENDS: dict[str, Backend] = {}
@@ -36,7 +45,7 @@ def load_plugins(modules: list[str]) -> None:
         try:
             module = importlib.import_module(name)
         except ImportError as err:
-            from problems.errors import InputError
+            from ocsuite.problems.errors import InputError
 
             raise InputError(f"{PLUGIN_ENV}: cannot import backend module {name!r} ({err})") from None
         for backend in getattr(module, "BACKENDS", []):
@@ -66,9 +75,20 @@ def get_smoother(name: str) -> smoothers.Smoother:
     return _SMOOTHERS[name]
 
 
-for _module in (casadi_nlp, scipy_nlp, qp, controllers):
-    for _backend in _module.BACKENDS:
-        register_backend(_backend)
+def _load_entry_points() -> None:
+    from ocsuite.problems.errors import InputError
+
+    for point in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda p: (p.name, p.value)):
+        try:
+            family = point.load()
+        except Exception as err:  # a broken third-party package: one line, not a traceback
+            raise InputError(f"entry point {ENTRY_POINT_GROUP}:{point.name} ({point.value}): cannot load it "
+                             f"({type(err).__name__}: {err})") from None
+        for backend in family:
+            register_backend(backend)
+
+
+_load_entry_points()
 for _smoother in smoothers.SMOOTHERS:
     register_smoother(_smoother)
 load_plugins([m.strip() for m in os.environ.get(PLUGIN_ENV, "").split(",") if m.strip()])

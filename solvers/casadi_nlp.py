@@ -12,15 +12,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from solvers.base import NLPBackend, Profile, SolveResult
+from ocsuite.solvers.base import NLPBackend, Profile, SolveResult
 
 _QUIET_QPOASES = {"printLevel": "none", "error_on_fail": False}
 # the exact Lagrange Hessian is indefinite away from the optimum on these problems
-# ("Indefinite Hessian detected"): qpOASES then returns steps to the slider bounds and the
+# ("Indefinite Hessian detected"): qpOASES then returns steps to the variable bounds and the
 # iteration cycles; clipping its negative eigenvalues keeps every QP convex
 # min_step_size 0: sqpmethod's default stops on an absolute step below 1e-10 even where the
 # multipliers of that last QP leave the dual infeasibility above tol_du (a hot-started
-# qpOASES returns such a step near the slider limits); the next QP step corrects them
+# qpOASES returns such a step near active bounds); the next QP step corrects them
 _SQP_COMMON = {"qpsol": "qpoases", "qpsol_options": _QUIET_QPOASES, "convexify_strategy": "eigen-clip",
                "min_step_size": 0.0, "print_header": False,
                "print_iteration": False, "print_status": False, "error_on_fail": False}
@@ -69,7 +69,7 @@ _BASE = {
 }
 
 
-def status_of(plugin: str, stats: dict) -> str:
+def status_of(stats: dict) -> str:
     text = str(stats.get("return_status", ""))
     if stats.get("success"):
         return "feasible" if "Acceptable" in text else "optimal"
@@ -118,7 +118,7 @@ class CasadiSolver:
         sol = self.solver(x0=data.x0, p=data.p, lbx=lbx, ubx=ubx, lbg=f.lbg, ubg=f.ubg)
         stats = self.solver.stats()
         iterations = stats.get("iter_count")
-        status = status_of(self.plugin, stats)
+        status = status_of(stats)
         return SolveResult(
             x=np.asarray(sol["x"], dtype=float).reshape(-1),
             status=status,

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from solvers.base import Backend, Profile, SolveResult
+from ocsuite.solvers.base import Backend, Profile, SolveResult
 
 QPSOLVERS = ("clarabel", "cvxopt", "daqp", "ecos", "highs", "osqp", "piqp", "proxqp", "qpalm",
              "quadprog", "scs")

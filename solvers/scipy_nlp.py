@@ -11,7 +11,7 @@ import warnings
 
 import numpy as np
 
-from solvers.base import NLPBackend, Profile, SolveResult
+from ocsuite.solvers.base import NLPBackend, Profile, SolveResult
 
 # settings profile -> options per method and the verification tolerance (a factor on the
 # instance file's): the one place options are mapped

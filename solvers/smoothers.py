@@ -22,7 +22,7 @@ import importlib.util
 
 import numpy as np
 
-from problems.formulation import PathMotion, PointToPoint, SampledTrajectory
+from ocsuite.problems.formulation import PathMotion, PointToPoint, SampledTrajectory
 
 
 class Smoother:

@@ -6,18 +6,18 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-BUNDLED = REPO / "problems" / "stiffness_shaping.toml"
+BUNDLED = REPO / "problems" / "cable_robot" / "stiffness_shaping.toml"
 
 
 def run_cli(*args: str, plugins: str = "", cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
     """Run the ``ocsuite`` command line in a fresh interpreter."""
     env = {**os.environ, "PYTHONPATH": str(REPO), "OCSUITE_PLUGINS": plugins}
-    return subprocess.run([sys.executable, "-m", "benchmarks.cli", *args], cwd=cwd or REPO,
+    return subprocess.run([sys.executable, "-m", "ocsuite", *args], cwd=cwd or REPO,
                           env=env, capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.fixture(scope="module")
 def instances():
-    from problems.instances import load_instance_file
+    from ocsuite.problems.instances import load_instance_file
 
     return {inst.name: inst for inst in load_instance_file(BUNDLED)}

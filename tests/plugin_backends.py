@@ -5,8 +5,8 @@ from __future__ import annotations
 import ctypes
 import time
 
-from solvers.base import Backend
-from solvers.casadi_nlp import CasadiNLPBackend
+from ocsuite.solvers.base import Backend
+from ocsuite.solvers.casadi_nlp import CasadiNLPBackend
 
 
 class _Segfault:

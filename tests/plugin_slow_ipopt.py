@@ -2,7 +2,7 @@
 
 import time
 
-from solvers.casadi_nlp import CasadiNLPBackend
+from ocsuite.solvers.casadi_nlp import CasadiNLPBackend
 
 
 class _Delayed:

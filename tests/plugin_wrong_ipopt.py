@@ -1,6 +1,6 @@
 """casadi-ipopt whose answers are nudged off the solution: a test-only wrong backend."""
 
-from solvers.casadi_nlp import CasadiNLPBackend
+from ocsuite.solvers.casadi_nlp import CasadiNLPBackend
 
 
 class _Nudged:

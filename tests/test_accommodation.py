@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
-import solvers
-from benchmarks.cli import main
-from problems import accommodation as ac
-from problems import accommodation_region as ar
-from problems import inverse_accommodation as ia
-from problems.instances import INSTANCE_DIR, load_instance_file
+from ocsuite import solvers
+from ocsuite.benchmarks.cli import main
+from ocsuite.problems.accommodation import model as ac
+from ocsuite.problems.accommodation import region as ar
+from ocsuite.problems.accommodation import inverse_problem as ia
+from ocsuite.problems.instances import bundled_file, load_instance_file
 
 EQ20 = np.array([[1.79, 1.08, 0.65], [1.08, 5.53, -3.18], [0.65, -3.18, 4.01]])
 
@@ -109,7 +109,7 @@ def test_stewart_wrist_is_nonsingular_and_its_dominant_images_are_psd():
 # -- the QP ------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def targets():
-    return {inst.name: inst for inst in load_instance_file(INSTANCE_DIR / "inverse_accommodation.toml")}
+    return {inst.name: inst for inst in load_instance_file(bundled_file("inverse_accommodation.toml"))}
 
 
 def qp_rows(instance, backends):
@@ -188,7 +188,7 @@ def test_damper_schedule_smoothed_with_ruckig(targets):
 
 # -- region and cones ----------------------------------------------------------------------------
 def test_region_is_the_parallelogram_of_fig_10():
-    inst = load_instance_file(INSTANCE_DIR / "accommodation_region.toml")[0]
+    inst = load_instance_file(bundled_file("accommodation_region.toml"))[0]
     result = solvers.get_backend("scipy-highs").build(ar.build(inst, "lp"), "default").solve(None)
     check = ar.verify(inst, "lp", result.x)
     m = check.metrics
@@ -239,7 +239,7 @@ BAD = {
 @pytest.mark.parametrize("label", sorted(BAD))
 def test_bad_accommodation_input(tmp_path, capsys, label):
     old, new, expected = BAD[label]
-    text = (INSTANCE_DIR / "inverse_accommodation.toml").read_text()
+    text = (bundled_file("inverse_accommodation.toml")).read_text()
     assert old in text
     bad = tmp_path / "bad.toml"
     bad.write_text(text.replace(old, new, 1))

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks.cli import main
+from ocsuite.benchmarks.cli import main
 from tests.conftest import BUNDLED, run_cli
 
 GOOD = BUNDLED.read_text()

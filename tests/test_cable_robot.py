@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from problems.cable_robot import CableRobot
-from problems.instances import load_instance_file
+from ocsuite.problems.cable_robot.model import CableRobot
+from ocsuite.problems.instances import load_instance_file
 from tests.conftest import BUNDLED
 
 

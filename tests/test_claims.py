@@ -2,7 +2,7 @@
 
 import pandas as pd
 
-from benchmarks.claims import CLAIMS, claims_table
+from ocsuite.benchmarks.claims import CLAIMS, claims_table
 
 
 def verdicts(frame):

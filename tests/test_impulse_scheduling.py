@@ -5,13 +5,13 @@ import math
 import numpy as np
 import pytest
 
-import solvers
-from benchmarks.cli import main
-from problems import friction
-from problems import impulse_scheduling as im
-from problems.instances import INSTANCE_DIR, load_instance_file
+from ocsuite import solvers
+from ocsuite.benchmarks.cli import main
+from ocsuite.problems.friction import lugre as friction
+from ocsuite.problems.friction import impulse_scheduling as im
+from ocsuite.problems.instances import bundled_file, load_instance_file
 
-FILE = INSTANCE_DIR / "impulse_scheduling.toml"
+FILE = bundled_file("impulse_scheduling.toml")
 
 
 @pytest.fixture(scope="module")

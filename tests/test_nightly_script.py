@@ -1,5 +1,6 @@
 """.ci/nightly, the script the scheduled workflow calls: run, compare, report, exit status."""
 
+import json
 import os
 import subprocess
 import sys
@@ -24,7 +25,7 @@ def test_the_script_runs_the_smoke_suite(tmp_path):
     proc = nightly(["smoke"], out)
     assert proc.returncode == 0, proc.stderr[-3000:]
     frame = pd.read_parquet(out / "results.parquet")
-    assert len(frame) == len(pd.read_json(out / "cases.json"))
+    assert len(frame) == len(json.loads((out / "cases.json").read_text())["cases"])
     assert set(frame["problem"]) == {"stiffness_shaping", "slider_planning", "inverse_accommodation",
                                      "accommodation_region", "impulse_scheduling"}
     assert (out / "report.html").is_file() and (out / "report.md").is_file()

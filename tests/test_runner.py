@@ -9,8 +9,9 @@ import time
 
 import pandas as pd
 
-from benchmarks.store import RunStore
-from solvers.base import STATUSES
+from ocsuite.benchmarks.records import Case
+from ocsuite.benchmarks.store import RunStore
+from ocsuite.solvers.base import STATUSES
 from tests.conftest import BUNDLED, REPO, run_cli
 
 PLUGINS = "tests.plugin_backends"
@@ -40,7 +41,7 @@ def test_segfault_and_hang_cost_one_row_each(tmp_path):
 def test_killed_run_resumes_with_every_case_once(tmp_path):
     out = tmp_path / "run"
     env = {**os.environ, "PYTHONPATH": str(REPO), "OCSUITE_PLUGINS": PLUGINS}
-    args = [sys.executable, "-m", "benchmarks.cli", "run", "--problem-file", str(BUNDLED),
+    args = [sys.executable, "-m", "ocsuite", "run", "--problem-file", str(BUNDLED),
             "--instance", "grid-max-stiffness/*", "--backend", "test-slow", "--smoother", "none",
             "--out", str(out)]
     proc = subprocess.Popen(args, cwd=REPO, env=env, start_new_session=True,
@@ -76,8 +77,14 @@ def test_killed_run_resumes_with_every_case_once(tmp_path):
     assert len(read_rows(out)) == 25
 
 
+def _case(case_id: str) -> Case:
+    return Case(case_id=case_id, suite="s", problem="stiffness_shaping", instance=case_id, source="f.toml",
+                formulation="eq10", backend="casadi-ipopt", settings="default", smoother="none", repeat=0,
+                seed=0, timeout_s=10.0, formulation_version="v")
+
+
 def test_store_drops_a_line_cut_off_by_a_kill(tmp_path):
-    store = RunStore.create(tmp_path / "run", [{"case_id": "a"}, {"case_id": "b"}], {"run_id": "x"})
+    store = RunStore.create(tmp_path / "run", [_case("a"), _case("b")], {}, {"run_id": "x"})
     store.append({"case_id": "a", "status": "optimal", "verified": True, "success": True})
     store.close()
     with open(store.rows_path, "a") as fh:
@@ -88,7 +95,7 @@ def test_store_drops_a_line_cut_off_by_a_kill(tmp_path):
 
 
 def test_existing_run_directory_is_not_overwritten(tmp_path):
-    RunStore.create(tmp_path / "run", [{"case_id": "a"}], {"run_id": "x"})
+    RunStore.create(tmp_path / "run", [_case("a")], {}, {"run_id": "x"})
     proc = run_cli("run", "--instance", "centre-max-stiffness-full", "--backend", "casadi-ipopt",
                    "--out", str(tmp_path / "run"))
     assert proc.returncode == 2 and "already holds a run" in proc.stderr

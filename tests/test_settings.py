@@ -6,8 +6,8 @@ import math
 import pandas as pd
 import pytest
 
-import solvers
-from solvers.base import SETTINGS
+from ocsuite import solvers
+from ocsuite.solvers.base import SETTINGS
 from tests.conftest import run_cli
 
 BACKENDS = sorted(solvers.backends().items())

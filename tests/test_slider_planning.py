@@ -5,12 +5,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-import solvers
-from benchmarks.cli import main
-from problems import slider_planning as sp
-from problems.instances import INSTANCE_DIR, load_instance_file
+from ocsuite import solvers
+from ocsuite.benchmarks.cli import main
+from ocsuite.problems.cable_robot import slider_planning as sp
+from ocsuite.problems.instances import bundled_file, load_instance_file
 
-FILE = INSTANCE_DIR / "slider_planning.toml"
+FILE = bundled_file("slider_planning.toml")
 
 
 @pytest.fixture(scope="module")

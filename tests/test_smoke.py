@@ -2,8 +2,8 @@
 
 import pandas as pd
 
-from problems import problem_names
-from solvers.base import STATUSES
+from ocsuite.problems import problem_names
+from ocsuite.solvers.base import STATUSES
 from tests.conftest import run_cli
 
 
@@ -47,7 +47,7 @@ def test_list_shows_backends_and_availability():
 
 
 def test_figure_file_names_are_safe_for_any_instance_name():
-    from benchmarks.figures import safe_name
+    from ocsuite.benchmarks.figures import safe_name
 
     assert safe_name("random-n3/seed=200") == "random-n3_seed_200"
     assert "/" not in safe_name("grid/x=-100,y=50")

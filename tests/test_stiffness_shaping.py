@@ -1,14 +1,14 @@
 """The paper's single-point claims (Zhou et al., Figs. 3-6), checked through the suite's own path."""
 
-import dataclasses
 
 import numpy as np
 import pytest
 
-import solvers
-from benchmarks.worker import Cache, run_case
-from benchmarks.suite import case_id
-from problems import stiffness_shaping as ss
+from ocsuite import solvers
+from ocsuite.benchmarks.records import Case
+from ocsuite.benchmarks.worker import Cache, run_case
+from ocsuite.benchmarks.suite import case_id
+from ocsuite.problems.cable_robot import stiffness_shaping as ss
 
 
 def solve(instance, formulation, backend="casadi-ipopt", settings="default"):
@@ -91,13 +91,14 @@ def test_one_built_solver_serves_the_whole_grid(instances, monkeypatch):
     cache = Cache()
     rows = []
     for inst in grid:
-        case = {"case_id": case_id("stiffness_shaping", inst.name, "eq10", backend.name, "default", "none", 0),
-                "problem": inst.problem, "instance": dataclasses.asdict(inst), "formulation": "eq10",
-                "backend": backend.name, "settings": "default", "smoother": "none", "repeat": 0}
-        rows.append(run_case(case, cache))
+        case = Case(case_id=case_id("stiffness_shaping", inst.name, "eq10", backend.name, "default", "none", 0),
+                    suite="test", problem=inst.problem, instance=inst.name, source=inst.source, formulation="eq10",
+                    backend=backend.name, settings="default", smoother="none", repeat=0, seed=0, timeout_s=60.0,
+                    formulation_version="test")
+        rows.append(run_case(case, inst, cache))
     assert len(builds) == 1
-    assert rows[0]["build_time_s"] > 0 and all(r["build_time_s"] == 0 for r in rows[1:])
-    assert sum(r["success"] for r in rows) >= 23
+    assert rows[0].build_time_s > 0 and all(r.build_time_s == 0 for r in rows[1:])
+    assert sum(r.success for r in rows) >= 23
     # each point's answer is its own: the equilibrium holds at that point
     assert len({round(r["objective"], 9) for r in rows if r["success"]}) > 20
 

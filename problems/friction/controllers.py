@@ -29,7 +29,7 @@ import itertools
 
 import numpy as np
 
-from solvers.base import Backend, Profile, SolveResult
+from ocsuite.solvers.base import Backend, Profile, SolveResult
 
 CONTROLLERS = ("pid-impulse", "limit-cycle-offset", "optimal-schedule-highs", "optimal-schedule-cbc",
                "optimal-schedule-dp")

@@ -24,14 +24,17 @@ built solver serves every point of a grid.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import math
 
 import numpy as np
 
-from problems.cable_robot import CableRobot, cable_state, stiffness_entries
-from problems.errors import InputError
-from problems.formulation import NLP, NLPData, PointToPoint, SampledTrajectory, Verification
-from problems.instances import Instance, file_schema, key_path, merged_instances
+from ocsuite.problems.cable_robot.model import CableRobot, cable_state, stiffness_entries
+from ocsuite.problems.base import Problem
+from ocsuite.problems.errors import InputError
+from ocsuite.problems.formulation import NLP, NLPData, PointToPoint, SampledTrajectory, Verification
+from ocsuite.problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "stiffness_shaping"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
@@ -257,8 +260,8 @@ def objective_scale(robot: CableRobot) -> float:
     return float(np.mean(robot.spring_rates) ** 2)
 
 
-def formulation_kind(formulation: str) -> str:
-    return "nlp"
+def formulation_kinds(formulation: str) -> frozenset[str]:
+    return frozenset({"nlp"})
 
 
 def formulation_key(instance: Instance, formulation: str) -> str:
@@ -466,3 +469,37 @@ def score_motion(instance: Instance, formulation: str, x: np.ndarray, trajectory
     drift = np.linalg.norm(positions - (a + s[:, None] * seg), axis=1)
     return {"motion_duration_s": trajectory.duration, "motion_drift_mm": float(drift.max()),
             "motion_forward_failures": 0}
+
+
+class StiffnessShaping(Problem):
+    name = NAME
+    formulation_version = FORMULATION_VERSION
+    motion_kind = MOTION_KIND
+    schema = SCHEMA
+    instance_files = ("stiffness_shaping.toml",)
+    smoke_instance = "centre-max-stiffness-full"
+    package_dir = Path(__file__).resolve().parent
+    paper = "Zhou, Jun and Krovi, Sections II-III"
+    expand = staticmethod(expand)
+    formulations = staticmethod(formulations)
+    formulation_key = staticmethod(formulation_key)
+    objective_sense = staticmethod(objective_sense)
+    build = staticmethod(build)
+    motion = staticmethod(motion)
+    score_motion = staticmethod(score_motion)
+
+    formulation_kinds = staticmethod(formulation_kinds)
+
+    def data(self, instance, formulation, reference=None):
+        return data(instance, formulation)
+
+    def verify(self, instance, formulation, x, data=None):
+        return verify(instance, formulation, x)
+
+    def claims(self):
+        from ocsuite.problems.cable_robot.claims import STIFFNESS_CLAIMS
+
+        return STIFFNESS_CLAIMS
+
+
+PROBLEM = StiffnessShaping()

@@ -161,11 +161,6 @@ class CableRobot:
         """Cable tensions f_i = k_i delta_i (eq. 3), N (3,)."""
         return self._cables(l, x_e)[4]
 
-    def cable_directions(self, l: Any, x_e: Any) -> np.ndarray:
-        """Unit vectors u_i from the end-effector to the pulleys (3, 2): columns of P (eq. 2)."""
-        _, ux, uy, _, _ = self._cables(l, x_e)
-        return np.column_stack([ux, uy])
-
     def net_force(self, l: Any, x_e: Any, w: Any = (0.0, 0.0)) -> np.ndarray:
         """Net force on the end-effector F = sum_i f_i u_i + w (2,); eq. 1 is F = 0."""
         w = _as_array(w, "w", (2,))

@@ -21,14 +21,17 @@ the region against that description.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import math
 
 import numpy as np
 
-from problems import accommodation as model
-from problems.errors import InputError
-from problems.formulation import LPBatch, Verification
-from problems.instances import Instance, file_schema, key_path, merged_instances
+from ocsuite.problems.accommodation import model
+from ocsuite.problems.base import Problem
+from ocsuite.problems.errors import InputError
+from ocsuite.problems.formulation import LPBatch, Verification
+from ocsuite.problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "accommodation_region"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
@@ -85,8 +88,8 @@ def formulations(instance: Instance) -> list[str]:
     return ["lp"]
 
 
-def formulation_kind(formulation: str) -> str:
-    return "lp-batch"
+def formulation_kinds(formulation: str) -> frozenset[str]:
+    return frozenset({"lp-batch"})
 
 
 def formulation_key(instance: Instance, formulation: str) -> str:
@@ -246,3 +249,46 @@ def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
         primal_residual=float(max(violations)), metrics=metrics,
         artifacts={"x": X, "y": Y, "t": t_values, "family": family, "cx": CX, "cy": CY, "family_fine": family_fine},
     )
+
+
+class AccommodationRegion(Problem):
+    name = NAME
+    formulation_version = FORMULATION_VERSION
+    motion_kind = MOTION_KIND
+    schema = SCHEMA
+    instance_files = ("accommodation_region.toml",)
+    smoke_instance = "planar-coarse"
+    package_dir = Path(__file__).resolve().parent
+    paper = "Goswami and Peshkin (1999), Section 4.2"
+    expand = staticmethod(expand)
+    formulations = staticmethod(formulations)
+    formulation_key = staticmethod(formulation_key)
+    objective_sense = staticmethod(objective_sense)
+    build = staticmethod(build)
+
+    formulation_kinds = staticmethod(formulation_kinds)
+
+    def data(self, instance, formulation, reference=None):
+        return data(instance, formulation)
+
+    def verify(self, instance, formulation, x, data=None):
+        return verify(instance, formulation, x)
+
+    def claims(self):
+        from ocsuite.problems.accommodation.claims import REGION_CLAIMS
+
+        return REGION_CLAIMS
+
+    def report_blocks(self, frame):
+        from ocsuite.benchmarks.document import Heading
+        from ocsuite.problems.accommodation.report import region_table
+
+        return [Heading(3, "Paper and suite"), *region_table(frame)]
+
+    def figures(self, frame, run_dir, out_dir):
+        from ocsuite.problems.accommodation.figures import accommodation_region
+
+        return accommodation_region(frame, run_dir, out_dir)
+
+
+PROBLEM = AccommodationRegion()

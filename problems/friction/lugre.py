@@ -167,12 +167,7 @@ def pulse_displacement(width_s: float, height: float, params: LuGreParams | None
     return float(states[-1, 0])
 
 
-def displacement_table(widths, height: float, params: LuGreParams | None = None) -> np.ndarray:
-    """Net displacement per pulse width (Fig. 6)."""
-    return np.array([pulse_displacement(float(w), height, params) for w in widths])
-
-
-def usable_widths(widths, displacements, params: LuGreParams | None = None) -> np.ndarray:
+def usable_widths(displacements, params: LuGreParams | None = None) -> np.ndarray:
     """Indices of the widths whose displacement is plastic: larger than the elastic limit
     F_s / sigma_0 (below it the motion is pre-sliding and springs back)."""
     limit = _params(params).elastic_limit

@@ -24,14 +24,17 @@ valve limits of the instance.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import math
 
 import numpy as np
 
-from problems import accommodation as model
-from problems.errors import InputError
-from problems.formulation import QP, PathMotion, SampledTrajectory, Verification
-from problems.instances import Instance, file_schema, key_path, merged_instances
+from ocsuite.problems.accommodation import model
+from ocsuite.problems.base import Problem
+from ocsuite.problems.errors import InputError
+from ocsuite.problems.formulation import QP, PathMotion, SampledTrajectory, Verification
+from ocsuite.problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "inverse_accommodation"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
@@ -162,8 +165,8 @@ def formulations(instance: Instance) -> list[str]:
     return ["nearest"]
 
 
-def formulation_kind(formulation: str) -> tuple[str, ...]:
-    return ("qp", "least-squares")
+def formulation_kinds(formulation: str) -> frozenset[str]:
+    return frozenset({"qp", "least-squares"})
 
 
 def objective_sense(instance: Instance) -> str:
@@ -340,3 +343,48 @@ def score_motion(instance: Instance, formulation: str, x: np.ndarray, trajectory
         "schedule_min_damper": float(trajectory.position.min()),
         "schedule_rate_ratio": float(np.max(np.abs(trajectory.velocity)) / lim["max_rate"]),
     }
+
+
+class InverseAccommodation(Problem):
+    name = NAME
+    formulation_version = FORMULATION_VERSION
+    motion_kind = MOTION_KIND
+    schema = SCHEMA
+    instance_files = ("inverse_accommodation.toml",)
+    smoke_instance = "paper-eq20"
+    package_dir = Path(__file__).resolve().parent
+    paper = "Goswami and Peshkin (1999)"
+    expand = staticmethod(expand)
+    formulations = staticmethod(formulations)
+    formulation_key = staticmethod(formulation_key)
+    objective_sense = staticmethod(objective_sense)
+    build = staticmethod(build)
+    motion = staticmethod(motion)
+    score_motion = staticmethod(score_motion)
+
+    formulation_kinds = staticmethod(formulation_kinds)
+
+    def data(self, instance, formulation, reference=None):
+        return data(instance, formulation)
+
+    def verify(self, instance, formulation, x, data=None):
+        return verify(instance, formulation, x)
+
+    def claims(self):
+        from ocsuite.problems.accommodation.claims import INVERSE_CLAIMS
+
+        return INVERSE_CLAIMS
+
+    def report_blocks(self, frame):
+        from ocsuite.benchmarks.document import Heading
+        from ocsuite.problems.accommodation.report import cone_table
+
+        return [Heading(3, "Cones (Section 2.4; n = 2 is 2/pi)"), *cone_table(frame)]
+
+    def figures(self, frame, run_dir, out_dir):
+        from ocsuite.problems.accommodation.figures import inverse_accommodation
+
+        return inverse_accommodation(frame, run_dir, out_dir)
+
+
+PROBLEM = InverseAccommodation()

@@ -23,16 +23,19 @@ against a plain step) also overshoot and settling time.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from problems import friction
-from problems.errors import InputError
-from problems.formulation import PointToPoint, SampledTrajectory, Verification
-from problems.instances import Instance, file_schema, key_path, merged_instances
+from ocsuite.problems.friction import lugre as friction
+from ocsuite.problems.base import Problem
+from ocsuite.problems.errors import InputError
+from ocsuite.problems.formulation import PointToPoint, SampledTrajectory, Verification
+from ocsuite.problems.instances import Instance, file_schema, key_path, merged_instances
 
 NAME = "impulse_scheduling"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
@@ -137,7 +140,7 @@ def design(controller_items: tuple, nominal: tuple = ()) -> dict:
     period = int(round(c["impulse_period_s"] / sample))
     widths = np.arange(increment, period + 1, increment)  # in samples
     table = np.array([friction.pulse_displacement(w * sample, c["pulse_height"], params, sample_period=sample) for w in widths])
-    usable = friction.usable_widths(widths, table, params)
+    usable = friction.usable_widths(table, params)
     if len(usable) < 2:
         raise ValueError("controller: fewer than two pulse widths give plastic motion; raise pulse_height or the impulse period")
     d1, d2 = float(table[usable[0]]), float(table[usable[1]])
@@ -202,8 +205,8 @@ def formulations(instance: Instance) -> list[str]:
     return ["closed-loop"]
 
 
-def formulation_kind(formulation: str) -> str:
-    return "control"
+def formulation_kinds(formulation: str) -> frozenset[str]:
+    return frozenset({"control"})
 
 
 def formulation_key(instance: Instance, formulation: str) -> str:
@@ -343,3 +346,49 @@ def pd_index(frame):
     import pandas as pd
 
     return pd.MultiIndex.from_frame(frame)
+
+
+class ImpulseScheduling(Problem):
+    name = NAME
+    formulation_version = FORMULATION_VERSION
+    motion_kind = MOTION_KIND
+    schema = SCHEMA
+    instance_files = ("impulse_scheduling.toml",)
+    smoke_instance = "step-0.0003"
+    package_dir = Path(__file__).resolve().parent
+    paper = "van Duin, Cook, Li and Alici"
+    expand = staticmethod(expand)
+    formulations = staticmethod(formulations)
+    formulation_key = staticmethod(formulation_key)
+    objective_sense = staticmethod(objective_sense)
+    build = staticmethod(build)
+    smooths = "reference"
+    reference_motion = staticmethod(reference_motion)
+    derive = staticmethod(derive)
+
+    formulation_kinds = staticmethod(formulation_kinds)
+
+    def data(self, instance, formulation, reference=None):
+        return data(instance, formulation, reference)
+
+    def verify(self, instance, formulation, x, data=None):
+        return verify(instance, formulation, x, data)
+
+    def claims(self):
+        from ocsuite.problems.friction.claims import CLAIMS
+
+        return CLAIMS
+
+    def report_blocks(self, frame):
+        from ocsuite.benchmarks.document import Heading
+        from ocsuite.problems.friction.report import impulse_table
+
+        return [Heading(3, "Controllers"), *impulse_table(frame)]
+
+    def figures(self, frame, run_dir, out_dir):
+        from ocsuite.problems.friction.figures import impulse_scheduling
+
+        return impulse_scheduling(frame, run_dir, out_dir)
+
+
+PROBLEM = ImpulseScheduling()

@@ -1,0 +1,179 @@
+"""The records a run is made of: the instance files it reads, its cases and its rows.
+
+A case refers to its instance by the instance file (``source``, whose SHA-256 the run
+records once in ``cases.json``) and the instance's name; the instance data is read from
+the file when the run starts (or resumes) and travels to the worker with the case, so
+workers need no file system. A row is one finished case: its identity, its status, its
+times and the problem's own metrics (``metric_<name>`` columns in the results table).
+``SCHEMA_VERSION`` is written into ``cases.json``, ``run.json`` and every row.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+SCHEMA_VERSION = 2
+SUCCESS_STATUSES = ("optimal", "feasible")  # a backend's word that it solved the case
+ARTIFACTS_KEY = "_artifacts"  # arrays travel with the row to the store, never into the table
+
+
+@dataclass(frozen=True)
+class Source:
+    """An instance file as the run planned it."""
+
+    name: str    # how rows and messages name it (a bundled file: <paper package>/<file>)
+    path: str    # where it was read, absolute; empty for a bundled file (found through its package)
+    sha256: str
+
+    @classmethod
+    def of(cls, name: str, path: Path, bundled: bool = False) -> "Source":
+        return cls(name, "" if bundled else str(Path(path).resolve()), hashlib.sha256(Path(path).read_bytes()).hexdigest())
+
+
+@dataclass(frozen=True)
+class Case:
+    """One cell of the case matrix."""
+
+    case_id: str
+    suite: str
+    problem: str
+    instance: str   # the instance's name in its file
+    source: str     # the instance file's name (a key of the run's sources)
+    formulation: str
+    backend: str
+    settings: str
+    smoother: str
+    repeat: int
+    seed: int
+    timeout_s: float
+    formulation_version: str
+    run_id: str | None = None
+    executor: str | None = None
+    workers: int | None = None
+
+    @property
+    def group(self) -> tuple:
+        """The solver group: cases with equal groups share built solvers, run on one
+        worker in plan order and are never split between workers or shards."""
+        return (self.problem, self.source, self.formulation, self.backend, self.settings)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, doc: dict) -> "Case":
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in doc.items() if k in names})
+
+
+CORE_COLUMNS = (
+    "run_id", "suite", "problem", "instance", "formulation", "backend", "settings",
+    "smoother", "repeat", "seed", "status", "verified", "success", "objective",
+    "primal_residual", "iterations", "build_time_s", "solve_time_s", "smooth_time_s",
+    "wall_time_s", "backend_status", "message",
+)
+EXTRA_COLUMNS = ("case_id", "objective_sense", "backend_solve_time_s", "timeout_s", "executor", "workers",
+                 "warm_start", "tolerance_scale", "formulation_version", "schema_version")
+
+
+@dataclass
+class Row:
+    """One finished case. ``metrics`` become ``metric_<name>`` columns; ``artifacts``
+    (arrays) are stored beside the row for the figures, never in the table."""
+
+    case_id: str
+    run_id: str | None
+    suite: str
+    problem: str
+    instance: str
+    formulation: str
+    backend: str
+    settings: str
+    smoother: str
+    repeat: int
+    seed: int
+    timeout_s: float
+    executor: str | None
+    workers: int | None
+    formulation_version: str
+    status: str = "error"
+    verified: bool = False
+    success: bool = False
+    objective: float | None = None
+    objective_sense: str | None = None
+    primal_residual: float | None = None
+    iterations: int | None = None
+    build_time_s: float = 0.0
+    solve_time_s: float = math.nan
+    smooth_time_s: float = 0.0
+    wall_time_s: float = math.nan
+    backend_solve_time_s: float | None = None
+    backend_status: str = ""
+    message: str = ""
+    warm_start: bool | None = None
+    tolerance_scale: float | None = None
+    metrics: dict[str, Any] = field(default_factory=dict)
+    artifacts: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def for_case(cls, case: Case) -> "Row":
+        """A row with the case's identity filled in and every result empty."""
+        return cls(case_id=case.case_id, run_id=case.run_id, suite=case.suite, problem=case.problem,
+                   instance=case.instance, formulation=case.formulation, backend=case.backend,
+                   settings=case.settings, smoother=case.smoother, repeat=case.repeat, seed=case.seed,
+                   timeout_s=case.timeout_s, executor=case.executor, workers=case.workers,
+                   formulation_version=case.formulation_version)
+
+    def finish(self, wall_time_s: float) -> None:
+        """Decide success (the backend's word and the problem's check) and explain a failure."""
+        self.success = bool(self.status in SUCCESS_STATUSES and self.verified)
+        if not self.success and not self.message:
+            self.message = failure_message(self)
+        self.wall_time_s = wall_time_s
+
+    def to_record(self) -> dict:
+        """The row as the results table stores it (metrics flattened, artifacts left out)."""
+        record = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("metrics", "artifacts")}
+        record["schema_version"] = SCHEMA_VERSION
+        record.update({f"metric_{k}": v for k, v in self.metrics.items()})
+        return record
+
+
+def failure_message(row: Row) -> str:
+    """Why a row is not a success, where the backend gave no message of its own."""
+    if row.status in SUCCESS_STATUSES:
+        residual = row.primal_residual
+        detail = f" (primal residual {residual:.3g})" if isinstance(residual, float) and math.isfinite(residual) else ""
+        return f"reported {row.status} but the problem's verification rejected the answer{detail}"
+    if row.backend_status:
+        return f"{row.backend} returned status {row.backend_status!r} ({row.status})"
+    return f"{row.backend}: {row.status} without a message"
+
+
+_number = {"type": ["number", "null"]}
+ROW_SCHEMA = {
+    "type": "object",
+    "required": list(CORE_COLUMNS + EXTRA_COLUMNS),
+    "properties": {
+        **{name: {"type": "string", "minLength": 1} for name in
+           ("case_id", "suite", "problem", "instance", "formulation", "backend", "settings", "smoother",
+            "formulation_version")},
+        "status": {"enum": ["optimal", "feasible", "infeasible", "max_iter", "timeout", "crashed", "error",
+                            "unavailable", "skipped"]},
+        "verified": {"type": "boolean"}, "success": {"type": "boolean"},
+        "repeat": {"type": "integer", "minimum": 0}, "seed": {"type": "integer"},
+        "iterations": {"type": ["integer", "null"], "minimum": 0},
+        "objective": _number, "primal_residual": _number, "backend_solve_time_s": _number,
+        "build_time_s": {"type": "number", "minimum": 0}, "smooth_time_s": {"type": "number", "minimum": 0},
+        "solve_time_s": {"type": "number"}, "wall_time_s": {"type": "number", "minimum": 0},
+        "objective_sense": {"enum": ["min", "max", None]},
+        "backend_status": {"type": "string"}, "message": {"type": "string"},
+        "warm_start": {"type": ["boolean", "null"]}, "tolerance_scale": {"type": ["number", "null"], "exclusiveMinimum": 0},
+        "schema_version": {"const": SCHEMA_VERSION},
+    },
+    "patternProperties": {"^metric_": {}},
+}

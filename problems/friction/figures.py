@@ -1,0 +1,92 @@
+"""The figures of van Duin et al. drawn from a run: the displacement table (Fig. 6), the errors
+near the set-point (Figs. 7, 9) and the Monte-Carlo errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ocsuite.benchmarks.figures import load_artifacts as _load
+from ocsuite.benchmarks.figures import pyplot as _pyplot
+from ocsuite.benchmarks.figures import safe_name
+from ocsuite.benchmarks.figures import save as _save
+
+def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> list[tuple[str, Path]]:
+    """Fig. 6 (displacement table), Figs. 7 and 9 (responses) and the Monte-Carlo errors."""
+    from ocsuite.problems.friction import impulse_scheduling as im
+
+    plt = _pyplot()
+    out = []
+    frame = frame[frame.problem == "impulse_scheduling"]
+    rows = frame[frame.verified & ~frame.instance.str.contains("/draw=")]
+    if rows.empty:
+        return out
+    first = rows.sort_values("instance").iloc[0]
+    from ocsuite.benchmarks.store import RunStore
+
+    case = next(c for c in RunStore(Path(run_dir)).cases() if c.case_id == first.case_id)
+    controller = RunStore(Path(run_dir)).instances().of(case).data["controller"]
+    design = im.design(tuple(sorted(controller.items())))
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    widths_ms = design["widths"] * design["sample"] * 1e3
+    ax.plot(widths_ms, design["table"], "o-", ms=3)
+    ax.axhline(design["elastic_limit"], color="0.5", ls="--", lw=1, label="elastic limit F_s / sigma_0")
+    ax.axvspan(0, widths_ms[design["usable"][0]] - 0.25, color="0.9", label="pre-sliding (elastic)")
+    for name in ("d1", "d2"):
+        ax.axhline(design[name], color="tab:red" if name == "d1" else "tab:orange", lw=0.8, label=f"{name} = {design[name]:.3g}")
+    ax.set_yscale("log")
+    ax.set_xlabel("pulse width (ms)")
+    ax.set_ylabel("net displacement")
+    ax.set_title(f"displacement per pulse width (Fig. 6), |f_p| = {controller['pulse_height']:g}", fontsize=9)
+    ax.legend(fontsize=7)
+    path = Path(out_dir) / "impulse_scheduling_displacements.png"
+    _save(plt, fig, path)
+    out.append(("displacement table (Fig. 6)", path))
+
+    for instance in sorted(rows.instance.unique()):
+        panels = []
+        for backend, label in (("pid-impulse", "PID + impulse (Fig. 7)"), ("limit-cycle-offset", "limit-cycle offset (Fig. 9)")):
+            candidates = frame[(frame.instance == instance) & (frame.backend == backend) & (frame.smoother == "none")
+                               & frame.verified & frame["artifact"].notna()]
+            if candidates.empty:
+                continue
+            row = candidates.sort_values(["settings", "repeat"]).iloc[0]
+            arrays = _load(run_dir, row)
+            if arrays is not None:
+                panels.append((label, row, arrays))
+        if len(panels) < 2:
+            continue
+        fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.6 * len(panels)), sharex=True)
+        for ax, (label, row, arrays) in zip(axes, panels):
+            error = arrays["reference"] - arrays["position"]
+            ax.plot(arrays["t"], error, lw=0.8)
+            ax.axhspan(-row.metric_dead_zone, row.metric_dead_zone, color="tab:green", alpha=0.2, label="dead zone")
+            ax.set_ylim(-4 * row.metric_d1, 4 * row.metric_d1)
+            ax.set_ylabel("error")
+            ax.set_title(f"{instance}: {label}", fontsize=9)
+            ax.legend(fontsize=7, loc="upper right")
+        axes[-1].set_xlabel("time (s)")
+        path = Path(out_dir) / f"impulse_scheduling_{safe_name(instance)}_response.png"
+        _save(plt, fig, path)
+        out.append((f"{instance}: error near the set-point (Figs. 7 and 9)", path))
+
+    draws = frame[frame.verified & frame.instance.str.contains("/draw=")]
+    if len(draws):
+        fig, ax = plt.subplots(figsize=(6, 3.6))
+        bins = np.logspace(-9, -3, 40)
+        for backend, g in sorted(draws.groupby("backend")):
+            ax.hist(g["metric_final_error"].clip(lower=1e-9), bins=bins, histtype="step", label=f"{backend} ({len(g)})")
+        ax.axvline(draws["metric_dead_zone"].iloc[0], color="0.4", ls="--", lw=1, label="dead zone (nominal)")
+        ax.set_xscale("log")
+        ax.set_xlabel("final |error|")
+        ax.set_ylabel("draws")
+        ax.set_title("Monte Carlo: final errors", fontsize=9)
+        ax.legend(fontsize=7)
+        path = Path(out_dir) / "impulse_scheduling_monte_carlo.png"
+        _save(plt, fig, path)
+        out.append(("Monte-Carlo final errors per controller", path))
+    return out
+
+
