@@ -23,6 +23,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ocsuite.solvers.base import SUCCESS_STATUSES
+
 SHIFT_S = 1e-3
 # rows that are no attempt of the backend: it is not installed, or the smoother had nothing to do
 NOT_ATTEMPTED = ("unavailable", "skipped")
@@ -44,7 +46,7 @@ def aggregate_table(frame: pd.DataFrame) -> pd.DataFrame:
     rows = []
     frame = frame[~frame["status"].isin(NOT_ATTEMPTED)]
     for (settings, backend), g in frame.groupby(["settings", "backend"], sort=True):
-        reported = g["status"].isin(["optimal", "feasible"])
+        reported = g["status"].isin(SUCCESS_STATUSES)
         rows.append({"settings": settings, "backend": backend, "rows": len(g),
                      "success_rate": float(g["success"].mean()),
                      "false_success_rate": float((reported & ~g["verified"]).mean()),

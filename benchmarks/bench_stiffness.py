@@ -29,6 +29,7 @@ from pathlib import Path  # noqa: E402
 from ocsuite import solvers  # noqa: E402
 from ocsuite.benchmarks.runner import c_output_to, run_local  # noqa: E402
 from ocsuite.benchmarks.records import Case  # noqa: E402
+from ocsuite.solvers.base import SUCCESS_STATUSES  # noqa: E402
 from ocsuite.benchmarks.store import Instances, RunStore  # noqa: E402
 from ocsuite.benchmarks.suite import case_id  # noqa: E402
 from ocsuite.problems.cable_robot import stiffness_shaping as ss  # noqa: E402
@@ -55,7 +56,7 @@ def time_backend(name: str, grid, repeats: int) -> dict:
             t = time.perf_counter()
             result = solver.solve(d)
             times.append(time.perf_counter() - t)
-        verified += ss.verify(inst, FORMULATION, result.x).verified and result.status in ("optimal", "feasible")
+        verified += ss.verify(inst, FORMULATION, result.x).verified and result.status in SUCCESS_STATUSES
     return {"backend": name, "build_s": build, "median_s": statistics.median(times),
             "min_s": min(times), "success": f"{verified}/{len(grid)}"}
 

@@ -22,6 +22,7 @@ import pandas as pd
 from ocsuite.benchmarks import document
 from ocsuite.benchmarks.aggregates import NOT_ATTEMPTED
 from ocsuite.problems.instances import read_toml, validate
+from ocsuite.solvers.base import SUCCESS_STATUSES
 
 CAUSES = ("solver", "formulation", "suite")
 _patterns = {"type": "array", "minItems": 1, "items": {"type": "string", "minLength": 1}}
@@ -84,7 +85,7 @@ def limitations_frame(frame: pd.DataFrame, limitations: tuple[dict, ...] | None 
         for lid, rows in failed.groupby(pd.Series(ids, index=failed.index), sort=True):
             item = next((x for x in limitations if x["id"] == lid), None)
             statuses = rows["status"].value_counts()
-            reported = int(rows["status"].isin(["optimal", "feasible"]).sum())
+            reported = int(rows["status"].isin(SUCCESS_STATUSES).sum())
             message = rows["message"].fillna("").value_counts().index[0] if "message" in rows else ""
             out.append({
                 "problem": problem, "backend": backend, "settings": settings,

@@ -16,8 +16,9 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from ocsuite.solvers.base import STATUSES, SUCCESS_STATUSES
+
 SCHEMA_VERSION = 2
-SUCCESS_STATUSES = ("optimal", "feasible")  # a backend's word that it solved the case
 ARTIFACTS_KEY = "_artifacts"  # arrays travel with the row to the store, never into the table
 
 
@@ -162,8 +163,7 @@ ROW_SCHEMA = {
         **{name: {"type": "string", "minLength": 1} for name in
            ("case_id", "suite", "problem", "instance", "formulation", "backend", "settings", "smoother",
             "formulation_version")},
-        "status": {"enum": ["optimal", "feasible", "infeasible", "max_iter", "timeout", "crashed", "error",
-                            "unavailable", "skipped"]},
+        "status": {"enum": list(STATUSES)},
         "verified": {"type": "boolean"}, "success": {"type": "boolean"},
         "repeat": {"type": "integer", "minimum": 0}, "seed": {"type": "integer"},
         "iterations": {"type": ["integer", "null"], "minimum": 0},

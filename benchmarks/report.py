@@ -27,7 +27,7 @@ from ocsuite.benchmarks.limitations import limitations_table
 from ocsuite.benchmarks.store import load_results
 from ocsuite.problems import get_problem, problem_names
 from ocsuite.problems.errors import InputError
-from ocsuite.solvers.base import STATUSES
+from ocsuite.solvers.base import STATUSES, SUCCESS_STATUSES
 
 
 def _count(n: int, noun: str) -> str:
@@ -38,7 +38,7 @@ def backend_table(frame: pd.DataFrame, name: str) -> Table:
     rows = []
     for (backend, settings), group in frame.groupby(["backend", "settings"], sort=True):
         failures = group.loc[~group["success"], "status"].value_counts()
-        ok_verified_false = int(((group["status"].isin(["optimal", "feasible"])) & ~group["verified"]).sum())
+        ok_verified_false = int(((group["status"].isin(SUCCESS_STATUSES)) & ~group["verified"]).sum())
         failure_text = ", ".join(f"{s} {int(failures[s])}" for s in STATUSES if s in failures) or "-"
         if ok_verified_false:
             failure_text += f" (of which {ok_verified_false} reported solved but failed verification)"

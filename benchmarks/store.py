@@ -116,10 +116,14 @@ class RunStore:
         cls.check_new(directory)
         directory.mkdir(parents=True, exist_ok=True)
         store = cls(directory)
-        write_json_atomic(directory / "cases.json", {
-            "schema_version": SCHEMA_VERSION,
-            "sources": {name: {"path": s.path, "sha256": s.sha256} for name, s in sorted(sources.items())},
-            "cases": [c.to_dict() for c in cases]})
+        # one case a line: the nightly matrix is thousands of cases
+        head = {"schema_version": SCHEMA_VERSION,
+                "sources": {name: {"path": s.path, "sha256": s.sha256} for name, s in sorted(sources.items())}}
+        text = (json.dumps(head, sort_keys=True)[:-1] + ', "cases": [\n'
+                + ",\n".join(json.dumps(c.to_dict(), sort_keys=True) for c in cases) + "\n]}\n")
+        tmp = directory / "cases.json.tmp"
+        tmp.write_text(text)
+        os.replace(tmp, directory / "cases.json")
         write_json_atomic(directory / "run.json", {**run_info, "schema_version": SCHEMA_VERSION})
         store.rows_path.touch()
         return store
@@ -263,7 +267,10 @@ def load_results(directory: Path) -> tuple[pd.DataFrame, dict]:
     if not (directory / "run.json").is_file():
         raise InputError(f"{directory}: not a run directory (no run.json)")
     store = RunStore(directory)
-    store.run_info()
+    found = store.run_info().get("schema_version", 1)
+    if found != SCHEMA_VERSION:
+        raise InputError(f"{directory / 'run.json'}: a run directory of schema version {found}; this ocsuite reads "
+                         f"schema version {SCHEMA_VERSION} only (run the suite again)")
     if not store.rows_path.exists() and (directory / "results.parquet").is_file():
         return pd.read_parquet(directory / "results.parquet"), store.run_info()
     rows = store._read_rows()

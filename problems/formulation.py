@@ -1,4 +1,4 @@
-"""What a problem hands to a backend or a smoother (DESIGN.md section 2).
+"""What a problem hands to a backend or a smoother: formulations by kind, their data, motions.
 
 A formulation is built once per ``key`` and reused across instances; the numbers
 that change from one instance to the next travel separately as ``NLPData``.
@@ -10,6 +10,9 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
+
+#: every formulation kind, once: a problem's formulations are of these kinds, a backend accepts some
+FORMULATION_KINDS = frozenset({"nlp", "nlp-sequence", "ocp", "qp", "least-squares", "lp-batch", "control"})
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-STATUSES = ("optimal", "feasible", "infeasible", "max_iter", "timeout", "crashed",
+SUCCESS_STATUSES = ("optimal", "feasible")  # a backend's word that it solved the case
+STATUSES = (*SUCCESS_STATUSES, "infeasible", "max_iter", "timeout", "crashed",
             "error", "unavailable", "skipped")
 SETTINGS = ("default", "high_accuracy")
 
@@ -124,11 +125,11 @@ class SequenceSolver:
             x = result.x if result.x is not None and np.all(np.isfinite(result.x)) else None
             answers.append(x if x is not None else (answers[-1] if answers else np.asarray(step.x0, float)))
             statuses.append(result.status)
-            if not first_text and result.status not in ("optimal", "feasible"):
+            if not first_text and result.status not in SUCCESS_STATUSES:
                 first_text = result.message or result.backend_status
             iterations += result.iterations or 0
             backend_time = backend_time + result.backend_time_s if result.backend_time_s is not None else None
-        bad = [(k, s) for k, s in enumerate(statuses) if s not in ("optimal", "feasible")]
+        bad = [(k, s) for k, s in enumerate(statuses) if s not in SUCCESS_STATUSES]
         if not bad:
             status = "optimal" if all(s == "optimal" for s in statuses) else "feasible"
         else:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ocsuite.solvers.base import NLPBackend, Profile, SolveResult
+from ocsuite.solvers.base import SUCCESS_STATUSES, NLPBackend, Profile, SolveResult
 
 _QUIET_QPOASES = {"printLevel": "none", "error_on_fail": False}
 # the exact Lagrange Hessian is indefinite away from the optimum on these problems
@@ -125,7 +125,7 @@ class CasadiSolver:
             backend_status=str(stats.get("return_status", "")),
             iterations=int(iterations) if iterations is not None else None,
             backend_time_s=stats.get("t_wall_total"),
-            message="" if status in ("optimal", "feasible") else failure_text(self.plugin, stats),
+            message="" if status in SUCCESS_STATUSES else failure_text(self.plugin, stats),
         )
 
 

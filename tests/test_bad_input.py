@@ -57,7 +57,7 @@ CASES = {
                       ["instance[5]", "outside"]),
     "not toml": ("problem = [", ["not valid TOML"]),
     "unknown problem": (GOOD.replace('problem = "stiffness_shaping"', 'problem = "stiffness"'),
-                        ["problem: expected one of 'stiffness_shaping'"]),
+                        ["problem: expected one of 'accommodation_region'", "'stiffness_shaping'"]),
 }
 
 

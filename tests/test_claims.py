@@ -2,7 +2,10 @@
 
 import pandas as pd
 
-from ocsuite.benchmarks.claims import CLAIMS, claims_table
+from ocsuite.benchmarks.claims import claims_table
+from ocsuite.problems import problems
+
+CLAIMS = [claim for problem in problems().values() for claim in problem.claims()]
 
 
 def verdicts(frame):

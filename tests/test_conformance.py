@@ -53,3 +53,14 @@ def test_problem_meets_backend(problem_name, backend_name, formulation):
     if row.status in ("optimal", "feasible"):
         assert row.objective is not None and row.primal_residual is not None  # the problem verified it
     assert row.success == (row.status in ("optimal", "feasible") and row.verified)
+
+
+def test_kinds_come_from_one_list():
+    from ocsuite.problems.formulation import FORMULATION_KINDS
+
+    for problem in problems().values():
+        instance = _smoke_instance(problem)
+        for formulation in problem.formulations(instance):
+            assert problem.formulation_kinds(formulation) <= FORMULATION_KINDS
+    for backend in solvers.backends().values():
+        assert set(backend.kinds) <= FORMULATION_KINDS, backend.name

@@ -168,3 +168,33 @@ def test_merge_refuses_an_unfinished_shard(tmp_path):
     info = json.loads((tmp_path / "m" / "run.json").read_text())
     assert info["complete"] is False and info["cases_done"] == info["cases_planned"] - 1
     assert run_cli("merge", str(tmp_path / "n"), str(tmp_path)).stderr.startswith("ocsuite: error: SHARD_DIR:")
+
+
+def test_a_run_of_the_previous_format_is_refused_in_one_line(tmp_path):
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "cases.json").write_text(json.dumps([{"case_id": "a", "instance": {"name": "x", "data": {}}}]))
+    (old / "run.json").write_text(json.dumps({"run_id": "x"}))
+    (old / "rows.jsonl").write_text(json.dumps({"case_id": "a", "problem": "stiffness_shaping", "status": "optimal"}) + "\n")
+    for args in (("run", "--resume", str(old)), ("report", str(old)), ("compare", str(old), str(old))):
+        proc = run_cli(*args)
+        assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1, (args, proc.stderr)
+        assert "schema version 1" in proc.stderr
+
+
+def test_cases_refer_to_their_instance_file_and_a_changed_file_is_refused(tmp_path):
+    mine = tmp_path / "mine.toml"
+    mine.write_text(BUNDLED.read_text())
+    out = tmp_path / "run"
+    proc = run_cli("run", "--problem-file", str(mine), "--instance", "centre-max-stiffness-full", "--backend",
+                   "casadi-ipopt", "--smoother", "none", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    matrix = json.loads((out / "cases.json").read_text())
+    assert matrix["schema_version"] == 2 and list(matrix["sources"]) == [str(mine)]
+    assert matrix["sources"][str(mine)]["path"] == str(mine.resolve())
+    assert all(set(c) >= {"source", "instance"} and "data" not in c for c in matrix["cases"])
+    rows = out / "rows.jsonl"
+    rows.write_text("")  # as if killed before its case
+    mine.write_text(mine.read_text().replace("side_distance_mm = 254.0", "side_distance_mm = 255.0"))
+    proc = run_cli("run", "--resume", str(out))
+    assert proc.returncode == 2 and "changed since the run was planned" in proc.stderr

@@ -100,7 +100,7 @@ def test_one_built_solver_serves_the_whole_grid(instances, monkeypatch):
     assert rows[0].build_time_s > 0 and all(r.build_time_s == 0 for r in rows[1:])
     assert sum(r.success for r in rows) >= 23
     # each point's answer is its own: the equilibrium holds at that point
-    assert len({round(r["objective"], 9) for r in rows if r["success"]}) > 20
+    assert len({round(r.objective, 9) for r in rows if r.success}) > 20
 
 
 def test_ruckig_transition_respects_limits_and_reports_drift(instances):

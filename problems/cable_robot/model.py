@@ -5,7 +5,7 @@ Three cables, each in series with a linear spring, pull a point-mass end-effecto
 ``l_i1`` holds the cable end and ``l_i2`` carries the idler pulley ``b_i`` from
 which the cable runs straight to the end-effector.
 
-Conventions (DESIGN.md 4.1): units mm, N, N/mm; the triangle is centred at the
+Conventions: units mm, N, N/mm; the triangle is centred at the
 origin with vertices V1, V2, V3 at polar angles 210, 330 and 90 degrees; side i
 runs from V_i to V_{i+1} with unit direction e_i; sliders are an array ``l`` of
 shape (3, 2), row i = (l_i1, l_i2) measured from V_i along e_i.

@@ -12,6 +12,7 @@ from ocsuite.benchmarks.figures import load_artifacts as _load
 from ocsuite.benchmarks.figures import pyplot as _pyplot
 from ocsuite.benchmarks.figures import safe_name
 from ocsuite.benchmarks.figures import save as _save
+from ocsuite.problems.friction.impulse_scheduling import is_draw
 
 def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> list[tuple[str, Path]]:
     """Fig. 6 (displacement table), Figs. 7 and 9 (responses) and the Monte-Carlo errors."""
@@ -20,7 +21,7 @@ def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> lis
     plt = _pyplot()
     out = []
     frame = frame[frame.problem == "impulse_scheduling"]
-    rows = frame[frame.verified & ~frame.instance.str.contains("/draw=")]
+    rows = frame[frame.verified & ~frame.instance.map(is_draw).astype(bool)]
     if rows.empty:
         return out
     first = rows.sort_values("instance").iloc[0]
@@ -72,7 +73,7 @@ def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> lis
         _save(plt, fig, path)
         out.append((f"{instance}: error near the set-point (Figs. 7 and 9)", path))
 
-    draws = frame[frame.verified & frame.instance.str.contains("/draw=")]
+    draws = frame[frame.verified & frame.instance.map(is_draw).astype(bool)]
     if len(draws):
         fig, ax = plt.subplots(figsize=(6, 3.6))
         bins = np.logspace(-9, -3, 40)

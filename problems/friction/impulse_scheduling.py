@@ -41,7 +41,14 @@ NAME = "impulse_scheduling"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
 FORMULATION_VERSION = 1
 MOTION_KIND = "point-to-point"
-SMOOTHS = "reference"  # the smoother shapes the reference before the loop runs
+DRAW = "/draw="  # a Monte-Carlo draw's instance name: <family>/draw=<k>
+
+
+def is_draw(name: str) -> bool:
+    """Whether an instance is a draw of a Monte-Carlo family."""
+    return DRAW in name
+
+
 
 _positive = {"type": "number", "exclusiveMinimum": 0}
 _number = {"type": "number"}
@@ -119,7 +126,7 @@ def expand(doc: dict, source: str) -> list[Instance]:
                 if drawn["F_C"] > drawn["F_s"]:
                     drawn["F_C"] = drawn["F_s"]
                 step = float(rng.uniform(low, high)) * (1 if rng.random() < 0.5 else -1)
-                out.append(Instance(NAME, f"{raw['name']}/draw={k:04d}",
+                out.append(Instance(NAME, f"{raw['name']}{DRAW}{k:04d}",
                                     {**base, "plant": {**base["plant"], **drawn}, "step": step}, source))
         else:
             if "step" not in inst or inst["step"] == 0:
@@ -315,7 +322,7 @@ def verify(instance: Instance, formulation: str, x: np.ndarray, given: ControlDa
     band = 0.02 * abs(step)
     far = np.flatnonzero(np.abs(error) > band)
     metrics["settling_2pct_s"] = float(t[far[-1]]) if len(far) and far[-1] < len(t) - 1 else (0.0 if not len(far) else math.nan)
-    artifacts = {} if instance.name.count("/draw=") else {"t": t, "position": positions, "reference": reference, "inputs": inputs}
+    artifacts = {} if is_draw(instance.name) else {"t": t, "position": positions, "reference": reference, "inputs": inputs}
     return Verification(verified=bool(valid), objective=final, primal_residual=0.0 if valid else 1.0,
                         metrics=metrics, artifacts=artifacts)
 

@@ -8,6 +8,7 @@ import math
 import pandas as pd
 
 from ocsuite.benchmarks import document
+from ocsuite.problems.friction.impulse_scheduling import is_draw
 from ocsuite.benchmarks.document import Text, fmt as _fmt
 
 def impulse_table(frame: pd.DataFrame) -> list:
@@ -15,7 +16,7 @@ def impulse_table(frame: pd.DataFrame) -> list:
     (success = final error within the dead zone; error quantiles)."""
     rows = []
     frame = frame[frame["verified"]]
-    single = frame[~frame["instance"].str.contains("/draw=")]
+    single = frame[~frame["instance"].map(is_draw).astype(bool)]
     for (instance, backend, smoother), g in single.groupby(["instance", "backend", "smoother"], sort=True):
         r = g.iloc[0]
         rows.append([instance, backend, smoother, f"{r.metric_final_error:.3g}", f"{r.metric_tail_error:.3g}",
@@ -26,7 +27,7 @@ def impulse_table(frame: pd.DataFrame) -> list:
     parts = [document.table("impulse_scheduling-controllers",
                             ["instance", "controller", "smoother", "final |e|", "tail |e|", "limit cycle p-p", "d1",
                              "settle (s)", "pulses", "re-activations", "x better than pid-impulse", "overshoot (%)"], rows)]
-    draws = frame[frame["instance"].str.contains("/draw=")].copy()
+    draws = frame[frame["instance"].map(is_draw).astype(bool)].copy()
     if len(draws):
         draws["family"] = draws["instance"].str.split("/").str[0]
         mc = []
