@@ -48,10 +48,10 @@ def main() -> None:
     print(f"{'formulation':14s} {'backend':24s} {'median s':>9s} {'min s':>8s} {'ms/point':>9s} {'x best':>7s} {'build s':>8s} {'status':>10s} verified")
     best_sequence = None
     for formulation in sp.FORMULATIONS:
-        kind = sp.formulation_kind(formulation)
+        kinds = sp.formulation_kinds(formulation)
         rows = []
         for name, backend in sorted(solvers.backends().items()):
-            if kind not in backend.kinds or not backend.available() or (args.backend and name not in args.backend):
+            if not kinds & set(backend.kinds) or not backend.available() or (args.backend and name not in args.backend):
                 continue
             with c_output_to(os.devnull):
                 t = time.perf_counter()
