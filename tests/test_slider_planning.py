@@ -141,3 +141,26 @@ def test_bad_planning_data_is_refused(tmp_path, capsys, change, expected):
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert expected in err and str(bad) in err
     assert not (tmp_path / "run").exists()
+
+
+def test_the_braking_limit_stops_in_time():
+    """v = a (sqrt(1 + 2 D / a) - 1) solves v^2 / (2 a) + v = D, and braking by a a step from
+    it stops within D (the discrete braking distance is below v^2 / (2 a))."""
+    a = 0.25
+    for room in (0.0, 0.1, 3.0, 40.0):
+        v = float(sp.braking_step(room, a))
+        assert v * v / (2 * a) + v == pytest.approx(room)
+        travelled, speed = v, v
+        while speed > 0:
+            speed -= a
+            travelled += max(speed, 0.0)
+        assert travelled <= room + 1e-12
+
+
+def test_acceleration_limited_circle_has_no_failed_point(plans):
+    """With the braking limit the greedy sequence never meets an empty box: every point of
+    circle-360-accel is solved and verified, within the step and acceleration bounds."""
+    result, check = solve(plans["circle-360-accel"], "rate-limited", "casadi-sqpmethod")
+    assert result.status == "optimal" and check.verified
+    assert check.metrics["failed_points"] == 0
+    assert check.metrics["acceleration_violation"] <= 1e-9 and check.metrics["step_violation_mm"] <= 1e-9

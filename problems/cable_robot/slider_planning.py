@@ -11,8 +11,17 @@ Formulations:
   limits (the jerky trajectory of Fig. 7).
 - ``rate-limited``: the same sequence with |l_k - l_{k-1}| <= V_max dt as bounds of
   every solve (eq. 11; with ``sequence_acceleration_limit`` also
-  |l_k - 2 l_{k-1} + l_{k-2}| <= A_max dt^2), Fig. 8. The first point is free: the
-  robot is placed there before the motion starts.
+  |l_k - 2 l_{k-1} + l_{k-2}| <= A_max dt^2 and a braking limit, below), Fig. 8. The
+  first point is free: the robot is placed there before the motion starts.
+
+  The sequence is greedy, one point at a time, so with the acceleration bound it must
+  also keep the sliders able to stop before their range ends: a slider at distance D
+  from a limit moves towards it by at most v = a (sqrt(1 + 2 D / a) - 1) per step
+  (a = A_max dt^2), which makes v^2 / (2 a) + v <= D, so braking by a per step stops it
+  in time. If the bound held at step k-1, the box of step k is not empty (the step
+  v - a keeps it), so no step is left without a feasible point. Without it the
+  360-point circle drives slider 6 towards 320 mm at 3.1 mm a step, and at point 163
+  the acceleration window lies wholly beyond the limit.
 - ``transcription``: one NLP over the whole path (kind ``ocp``): stage states (l_k, v_k),
   controls a_k, l_{k+1} = l_k + dt v_k, v_{k+1} = v_k + dt a_k, |v| <= V_max,
   |a| <= A_max, every point's equilibrium and extension limits as path constraints;
@@ -41,7 +50,7 @@ from ocsuite.problems.instances import Instance, file_schema, key_path, merged_i
 
 NAME = "slider_planning"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
-FORMULATION_VERSION = 1
+FORMULATION_VERSION = 2
 MOTION_KIND = "path"
 FORMULATIONS = ("raw", "rate-limited", "transcription")
 OBJECTIVES = {"max_stiffness": ("eq10", "max"), "directional": ("squared", "min")}
@@ -253,6 +262,13 @@ def _initial_x(instance: Instance) -> np.ndarray:
     return initial.reshape(-1) if _dof(instance) == 6 else initial[:, 0].copy()
 
 
+def braking_step(room, accel_step: float):
+    """The largest step towards a limit ``room`` away from which braking by ``accel_step``
+    a step still stops in time: v with v^2 / (2 a) + v = room."""
+    room = np.maximum(np.asarray(room, dtype=float), 0.0)
+    return accel_step * (np.sqrt(1.0 + 2.0 * room / accel_step) - 1.0)
+
+
 def data(instance: Instance, formulation: str):
     d = instance.data
     params = _point_parameters(instance)
@@ -276,6 +292,9 @@ def data(instance: Instance, formulation: str):
             return NLPData(p=params[k], x0=previous)
         lower = np.maximum(lo, previous - step_limit)
         upper = np.minimum(hi, previous + step_limit)
+        if use_accel:
+            upper = np.minimum(upper, previous + braking_step(hi - previous, accel_limit))
+            lower = np.maximum(lower, previous - braking_step(previous - lo, accel_limit))
         if use_accel and k >= 2:
             predicted = 2.0 * previous - answers[-2]
             lower = np.maximum(lower, predicted - accel_limit)
