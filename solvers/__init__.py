@@ -27,6 +27,20 @@ PLUGIN_ENV = "OCSUITE_PLUGINS"
 _BACKENDS: dict[str, Backend] = {}
 _SMOOTHERS: dict[str, smoothers.Smoother] = {}
 _PLUGINS: list[str] = []
+_LOADED = False
+
+
+def _registry() -> None:
+    """Fill the registry on first use, not at import: a backend module that imports
+    ``ocsuite.solvers.base`` must not find the registry half loaded."""
+    global _LOADED
+    if _LOADED:
+        return
+    _LOADED = True
+    _load_entry_points()
+    for smoother in smoothers.SMOOTHERS:
+        register_smoother(smoother)
+    load_plugins([m.strip() for m in os.environ.get(PLUGIN_ENV, "").split(",") if m.strip()])
 
 
 def register_backend(backend: Backend) -> None:
@@ -38,7 +52,9 @@ def register_smoother(smoother: smoothers.Smoother) -> None:
 
 
 def load_plugins(modules: list[str]) -> None:
-    """Import modules whose ``BACKENDS`` / ``SMOOTHERS`` lists join the registry."""
+    """Import modules whose ``BACKENDS`` / ``SMOOTHERS`` lists join the registry (after the
+    registered families, so a plugin may replace a backend of the same name)."""
+    _registry()
     for name in modules:
         if not name or name in _PLUGINS:
             continue
@@ -56,22 +72,27 @@ def load_plugins(modules: list[str]) -> None:
 
 
 def plugins() -> list[str]:
+    _registry()
     return list(_PLUGINS)
 
 
 def backends() -> dict[str, Backend]:
+    _registry()
     return dict(_BACKENDS)
 
 
 def get_backend(name: str) -> Backend:
+    _registry()
     return _BACKENDS[name]
 
 
 def smoother_registry() -> dict[str, smoothers.Smoother]:
+    _registry()
     return dict(_SMOOTHERS)
 
 
 def get_smoother(name: str) -> smoothers.Smoother:
+    _registry()
     return _SMOOTHERS[name]
 
 
@@ -86,9 +107,3 @@ def _load_entry_points() -> None:
                              f"({type(err).__name__}: {err})") from None
         for backend in family:
             register_backend(backend)
-
-
-_load_entry_points()
-for _smoother in smoothers.SMOOTHERS:
-    register_smoother(_smoother)
-load_plugins([m.strip() for m in os.environ.get(PLUGIN_ENV, "").split(",") if m.strip()])

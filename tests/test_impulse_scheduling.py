@@ -134,3 +134,28 @@ def test_model_argument_errors():
         friction.pulse_displacement(0.0007, 3.0)
     with pytest.raises(ValueError, match="^sigma_0:"):
         friction.LuGreParams(sigma_0=0.0)
+
+
+def test_offset_pulses_count_what_eq9_widened(tasks):
+    """metric_offset_pulses equals the pulses the limit-cycle offset widened (counted inside
+    its rule), and dead-zone-only differs from it exactly where eq. 9 acted."""
+    from ocsuite.problems.friction import controllers
+
+    for name in ("paper-step", "step-0.0003", "monte-carlo-small/draw=0003"):
+        inst = tasks[name]
+        task, data = im.build(inst, "closed-loop"), im.data(inst, "closed-loop")
+        widened = []
+
+        def counting(task, error, state):
+            width, sign, enabled = controllers.limit_cycle_offset_rule(task, error, state)
+            widened.append(bool(enabled and sign and width > controllers._quantised_width(task, error)))
+            return width, sign, enabled
+
+        offset = controllers._Loop(task, counting).solve(data)
+        metrics = im.verify(inst, "closed-loop", offset.x, data).metrics
+        assert metrics["offset_pulses"] == sum(widened)
+        _, ablation = run(inst, "dead-zone-only")
+        same = np.array_equal(offset.x, run(inst, "dead-zone-only")[0].x)
+        assert same == (sum(widened) == 0) and ablation.verified
+    assert im.verify(tasks["step-0.0003"], "closed-loop", run(tasks["step-0.0003"], "limit-cycle-offset")[0].x,
+                     im.data(tasks["step-0.0003"], "closed-loop")).metrics["offset_pulses"] >= 1

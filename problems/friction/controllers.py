@@ -31,8 +31,8 @@ import numpy as np
 
 from ocsuite.solvers.base import Backend, Profile, SolveResult
 
-CONTROLLERS = ("pid-impulse", "limit-cycle-offset", "optimal-schedule-highs", "optimal-schedule-cbc",
-               "optimal-schedule-dp")
+CONTROLLERS = ("pid-impulse", "limit-cycle-offset", "dead-zone-only", "optimal-schedule-highs",
+               "optimal-schedule-cbc", "optimal-schedule-dp")
 # the controllers have no tolerance to set: both profiles run the same law, and a row is
 # verified by re-simulating its decisions (no tolerance to scale)
 PROFILES = {name: Profile(options={c: {} for c in CONTROLLERS}) for name in ("default", "high_accuracy")}
@@ -84,6 +84,15 @@ def limit_cycle_offset_rule(task, error, state):
     if task.switching_bound > abs(error) >= task.dead_zone:  # eq. 9
         width = min(width + increment, task.period_samples)
     return width, int(np.sign(error)), True
+
+
+def dead_zone_only_rule(task, error, state):
+    """The ablation of the limit-cycle offset: the dead zone of eq. 11 without eq. 9's
+    widening (eqs. 6-7 outside the dead zone, off inside it). Against limit-cycle-offset it
+    isolates what the widened pulses contribute."""
+    if abs(error) < task.dead_zone:
+        return 0, 0, False
+    return _quantised_width(task, error), int(np.sign(error)), True
 
 
 class RuleBackend(Backend):
@@ -225,6 +234,7 @@ class ScheduleBackend(Backend):
 BACKENDS = [
     RuleBackend("pid-impulse", pid_impulse_rule),
     RuleBackend("limit-cycle-offset", limit_cycle_offset_rule),
+    RuleBackend("dead-zone-only", dead_zone_only_rule),
     ScheduleBackend("optimal-schedule-highs", "highs", ("scipy",)),
     ScheduleBackend("optimal-schedule-cbc", "cbc", ("casadi",)),
     ScheduleBackend("optimal-schedule-dp", "dp", ("numpy",)),

@@ -39,7 +39,7 @@ from ocsuite.problems.instances import Instance, file_schema, key_path, merged_i
 
 NAME = "impulse_scheduling"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
-FORMULATION_VERSION = 1
+FORMULATION_VERSION = 2
 MOTION_KIND = "point-to-point"
 DRAW = "/draw="  # a Monte-Carlo draw's instance name: <family>/draw=<k>
 
@@ -305,6 +305,12 @@ def verify(instance: Instance, formulation: str, x: np.ndarray, given: ControlDa
     enabled = decisions[:, 2] > 0
     pulses = decisions[:, 0] * (decisions[:, 1] != 0) * enabled
     step = instance.data["step"]
+    # |e| as the controller saw it at each period's decision (the mass starts at rest at 0)
+    starts = np.arange(len(decisions)) * task.period_samples
+    seen = np.abs(reference[np.minimum(starts, len(reference) - 1)]
+                  - np.concatenate([[0.0], positions[starts[1:] - 1]]))
+    in_band = (seen >= task.dead_zone) & (seen < task.switching_bound)  # where eq. 9 widens a pulse
+    inside = seen < task.dead_zone
     metrics = {
         "final_error": final,
         "tail_error": tail_error,
@@ -312,6 +318,10 @@ def verify(instance: Instance, formulation: str, x: np.ndarray, given: ControlDa
         "settle_time_s": settle,
         "in_dead_zone": bool(final <= task.dead_zone),
         "pulses": int(np.count_nonzero(pulses)),
+        # pulses decided with |e| between the dead zone and the switching bound: for
+        # limit-cycle-offset exactly the pulses eq. 9 widened, for the other laws the ones it would
+        "offset_pulses": int(np.count_nonzero((pulses > 0) & in_band)),
+        "dead_zone_entries": int(np.count_nonzero(inside[1:] & ~inside[:-1])),
         "reactivations": int(np.count_nonzero(enabled[1:] & ~enabled[:-1])),
         "control_effort": float(np.sum(np.abs(inputs)) * task.sample_period),
         "overshoot_pct": float(max(0.0, np.max((positions - step) * np.sign(step))) / abs(step) * 100.0),
