@@ -83,4 +83,8 @@ def test_time_without_repeats_is_not_tested(tmp_path):
     assert run_cli(*one, "--out", str(tmp_path / "slow"), plugins="tests.plugin_slow_ipopt").returncode == 0
     proc = run_cli("compare", str(tmp_path / "base"), str(tmp_path / "slow"))
     assert proc.returncode == 0, proc.stdout
-    assert "## Time not tested (2)" in proc.stdout and "1 and 1 repeats" in proc.stdout
+    assert "## Regressions (0 failing, 0 not failing)" in proc.stdout
+    untested = proc.stdout.split("## Time not tested", 1)[1]
+    # both slowed ipopt cases are listed (sqpmethod's may be too, where a busy machine takes it past 1 ms)
+    slowed = [line for line in untested.splitlines() if "casadi-ipopt" in line and "1 and 1 repeats" in line]
+    assert len(slowed) == 2
