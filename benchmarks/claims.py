@@ -19,7 +19,12 @@ from ocsuite.benchmarks import document
 
 def rows_of(frame: pd.DataFrame, problem: str, instance: str, *, formulations: tuple[str, ...] = (),
           backend: str | None = None, smoother: str = "none", successful: bool = True) -> pd.DataFrame:
-    """Rows of one problem whose instance matches the glob ``instance`` (successful ones by default)."""
+    """Rows of one problem whose instance matches the glob ``instance`` (successful ones by default).
+
+    A successful row counts for a claim only if it passed the instance file's own
+    tolerances (``tolerance_scale`` at most 1): a settings profile judged more loosely
+    (the QP solvers' ``default``, at what their own defaults promise) ranks solvers, it
+    does not support a paper's claim."""
     rows = frame[(frame["problem"] == problem) & frame["instance"].map(lambda name: fnmatchcase(name, instance)).astype(bool)]
     if smoother is not None:
         rows = rows[rows["smoother"] == smoother]
@@ -27,7 +32,12 @@ def rows_of(frame: pd.DataFrame, problem: str, instance: str, *, formulations: t
         rows = rows[rows["formulation"].isin(formulations)]
     if backend is not None:
         rows = rows[rows["backend"] == backend]
-    return rows[rows["success"]] if successful else rows
+    if not successful:
+        return rows
+    rows = rows[rows["success"]]
+    if "tolerance_scale" in rows:
+        rows = rows[rows["tolerance_scale"].fillna(1.0) <= 1.0]
+    return rows
 
 
 def has_metrics(rows: pd.DataFrame, *metrics: str) -> bool:

@@ -36,3 +36,19 @@ def test_a_verdict_follows_its_rule():
     assert "1.067 x dead zone/2" in values["vd-eq12-steady-state"]
     assert inside["vd-sec34-factor-4"] == "yes"
     assert inside["vd-fig7-limit-cycle"] == "not run"  # no pid-impulse row
+
+
+def test_claims_count_only_answers_within_the_instance_tolerances():
+    """A row judged more loosely than the instance file (the QP default profile, x1e4)
+    ranks solvers but does not support a claim: here it alone would break the range limit."""
+    base = dict(problem="inverse_accommodation", formulation="nearest", smoother="none", repeat=0,
+                status="optimal", verified=True, success=True, backend="osqp")
+    free = dict(base, instance="paper-eq20", settings="high_accuracy", tolerance_scale=0.1,
+                metric_residual_norm=1e-15, metric_damper_max=3.2)
+    tight = dict(base, instance="paper-eq20-range-limited", settings="high_accuracy", tolerance_scale=0.1,
+                 metric_residual_norm=2.745, metric_damper_max=2.0)
+    loose = dict(tight, settings="default", tolerance_scale=1e4, metric_residual_norm=2.7, metric_damper_max=2.0004)
+    result, values = verdicts(pd.DataFrame([free, tight, loose]))
+    assert result["gp-sec5-range-limited"] == "yes" and "residual 2.745" in values["gp-sec5-range-limited"]
+    result, _ = verdicts(pd.DataFrame([free, dict(tight, tolerance_scale=1.0, metric_damper_max=2.0004)]))
+    assert result["gp-sec5-range-limited"] == "no"  # the same answer within the file's tolerances breaks the limit
