@@ -61,5 +61,7 @@ def claims_table(frame: pd.DataFrame) -> document.Table:
             else:
                 suite_value, reproduced = result
                 verdict = "yes" if reproduced else "no"
-            rows.append([claim.key, claim.paper, claim.statement, claim.paper_value, suite_value, claim.rule, verdict])
-    return document.table("claims", ["claim", "paper", "statement", "paper value", "suite value", "rule", "reproduced"], rows)
+            note = claim.cause() if verdict == "no" and claim.cause is not None else ""
+            rows.append([claim.key, claim.paper, claim.statement, claim.paper_value, suite_value, claim.rule, verdict, note])
+    return document.table("claims", ["claim", "paper", "statement", "paper value", "suite value", "rule", "reproduced",
+                                     "note"], rows)

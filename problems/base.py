@@ -29,6 +29,8 @@ class Claim:
     paper_value: str
     rule: str        # when the suite's value counts as reproducing it
     check: Callable[[pd.DataFrame], tuple[str, bool] | None]  # None: no rows for it in this run
+    #: where the suite does not reproduce the claim: the cause it has measured (shown with a "no")
+    cause: Callable[[], str] | None = None
 
 
 class Problem:

@@ -52,3 +52,12 @@ def test_claims_count_only_answers_within_the_instance_tolerances():
     assert result["gp-sec5-range-limited"] == "yes" and "residual 2.745" in values["gp-sec5-range-limited"]
     result, _ = verdicts(pd.DataFrame([free, dict(tight, tolerance_scale=1.0, metric_damper_max=2.0004)]))
     assert result["gp-sec5-range-limited"] == "no"  # the same answer within the file's tolerances breaks the limit
+
+
+def test_a_claim_not_reproduced_gives_its_measured_cause():
+    def notes(frame):
+        return claims_table(frame).frame.set_index("claim")["note"].to_dict()
+
+    assert notes(impulse_rows(1.4e-6))["vd-eq12-steady-state"] == ""
+    cause = notes(impulse_rows(1.6e-6))["vd-eq12-steady-state"]
+    assert "sigma_1/sigma_0 = 26.7 ms" in cause and "1.23 d1" in cause  # measured on the model, not written down

@@ -57,19 +57,40 @@ def vd_reactivation(frame):
             bool(len(again)))
 
 
+def slow_pre_sliding_pole() -> str:
+    """The cause the suite measures for the limit cycle and eq. 12 misses (model only)."""
+    from ocsuite.problems.friction import impulse_scheduling as im
+    from ocsuite.problems.friction import lugre
+    from ocsuite.problems.instances import bundled_file, load_instance_file
+
+    inst = next(i for i in load_instance_file(bundled_file("impulse_scheduling.toml")) if i.name == "paper-step")
+    task = im.build(inst, "closed-loop")
+    params, height = lugre.LuGreParams(**inst.data["plant"]), inst.data["controller"]["pulse_height"]
+    period = task.period_samples * task.sample_period
+    width = task.min_width * task.sample_period
+    d1 = lugre.pulse_displacement(width, height, params)
+    seen = lugre.pulse_displacement(width, height, params, settle_s=period - width) / d1
+    rest = lugre.pulse_displacement(width, height, params, settle_s=1.0) / d1
+    return (f"a likely cause, measured on the model: the pre-sliding pole sigma_1/sigma_0 = "
+            f"{params.sigma_1 / params.sigma_0 * 1e3:.1f} ms is slower than the {period * 1e3:g} ms impulse period; "
+            f"one d1 pulse ({width * 1e3:g} ms) has moved the mass {seen:.2f} d1 when the next pulse is decided and "
+            f"{rest:.3f} d1 at rest, so the controller acts on a displacement that is still creeping back, "
+            f"while the bounds of eqs. 10-12 are built from each pulse's final displacement")
+
+
 VD = "van Duin et al. (002)"
 
 CLAIMS: list[Claim] = [
     Claim("vd-fig7-limit-cycle", f"{VD}, Sec. 3.1, Fig. 7",
           "PID + impulse limit-cycles with a peak-to-peak oscillation equal to d1", "d1",
-          "peak to peak within [0.75, 1.33] d1", vd_limit_cycle),
+          "peak to peak within [0.75, 1.33] d1", vd_limit_cycle, cause=slow_pre_sliding_pole),
     Claim("vd-sec32-increment", f"{VD}, Sec. 3.2, eqs. 10-11",
           "Successive pulse displacements differ by less than d1 (d2 - d1 < d1), so a switching bound between "
           "the dead zone and d1/2 exists", "d2 - d1 < d1",
           "d2 - d1 < d1 and dead zone < switching bound < d1/2", vd_increment),
     Claim("vd-eq12-steady-state", f"{VD}, Sec. 3.3, eq. 12",
           "With the limit-cycle offset the steady-state error is at most half the dead zone", "|e| <= dead zone/2",
-          "final |e| at most dead zone/2 on paper-step", vd_steady_state),
+          "final |e| at most dead zone/2 on paper-step", vd_steady_state, cause=slow_pre_sliding_pole),
     Claim("vd-sec34-factor-4", f"{VD}, Sec. 3.4",
           "The limit-cycle offset improves accuracy by a factor of 4", "4",
           "tail-error ratio to pid-impulse within [2, 8] (pulse height and gains are not printed)", vd_factor_4),
