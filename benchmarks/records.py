@@ -19,7 +19,6 @@ from typing import Any
 from ocsuite.solvers.base import STATUSES, SUCCESS_STATUSES
 
 SCHEMA_VERSION = 2
-ARTIFACTS_KEY = "_artifacts"  # arrays travel with the row to the store, never into the table
 
 
 @dataclass(frozen=True)

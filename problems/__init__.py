@@ -13,7 +13,6 @@ if __name__ != "ocsuite.problems":  # the folder is a part of ocsuite, not a pac
     raise ImportError(f"{__name__}: import ocsuite.problems instead (install the ocsuite distribution)")
 
 from functools import lru_cache
-from importlib.metadata import entry_points
 
 from ocsuite.problems.errors import InputError
 
@@ -24,18 +23,14 @@ ENTRY_POINT_GROUP = "ocsuite.problems"
 def _registry() -> dict:
     from ocsuite.problems.base import Problem
 
+    from ocsuite import load_entry_points
+
     found: dict[str, Problem] = {}
-    for point in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda p: (p.name, p.value)):
-        try:
-            problem = point.load()
-        except Exception as err:  # a broken third-party package: one line, not a traceback
-            raise InputError(f"entry point {ENTRY_POINT_GROUP}:{point.name} ({point.value}): cannot load it "
-                             f"({type(err).__name__}: {err})") from None
+    for where, problem in load_entry_points(ENTRY_POINT_GROUP):
         if not isinstance(problem, Problem):
-            raise InputError(f"entry point {ENTRY_POINT_GROUP}:{point.name} ({point.value}): expected a Problem object")
+            raise InputError(f"entry point {where}: expected a Problem object")
         if problem.name in found and found[problem.name] is not problem:
-            raise InputError(f"entry point {ENTRY_POINT_GROUP}:{point.name}: problem name {problem.name!r} "
-                             "is registered twice")
+            raise InputError(f"entry point {where}: problem name {problem.name!r} is registered twice")
         found[problem.name] = problem
     return dict(sorted(found.items()))
 

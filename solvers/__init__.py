@@ -16,7 +16,6 @@ if __name__ != "ocsuite.solvers":  # the folder is a part of ocsuite, not a pack
 
 import importlib
 import os
-from importlib.metadata import entry_points
 
 from ocsuite.solvers import smoothers
 from ocsuite.solvers.base import Backend
@@ -97,13 +96,8 @@ def get_smoother(name: str) -> smoothers.Smoother:
 
 
 def _load_entry_points() -> None:
-    from ocsuite.problems.errors import InputError
+    from ocsuite import load_entry_points
 
-    for point in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda p: (p.name, p.value)):
-        try:
-            family = point.load()
-        except Exception as err:  # a broken third-party package: one line, not a traceback
-            raise InputError(f"entry point {ENTRY_POINT_GROUP}:{point.name} ({point.value}): cannot load it "
-                             f"({type(err).__name__}: {err})") from None
+    for _, family in load_entry_points(ENTRY_POINT_GROUP):
         for backend in family:
             register_backend(backend)
