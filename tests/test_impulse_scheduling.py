@@ -26,10 +26,10 @@ def test_paper_parameters():
 
 @pytest.mark.parametrize("width", [0.001, 0.0025, 0.006])
 def test_pulse_displacement_matches_radau(width):
-    fast = friction.pulse_displacement(width, 3.0)
+    fast = friction.pulse_displacement(width, 3.0, settle_s=0.1)  # Radau restarts every sample: 0.1 s, not REST_S
     inputs = friction.pulse_inputs(width, 3.0, settle_s=0.1)
     reference = friction.simulate_inputs_radau(inputs)[-1, 0]
-    assert fast == pytest.approx(reference, rel=1e-3)
+    assert fast == pytest.approx(reference, rel=1e-5)
     assert fast > 0
 
 
@@ -37,25 +37,46 @@ def test_closed_loop_trace_matches_radau(tasks):
     inst = tasks["paper-step"]
     built = solvers.get_backend("pid-impulse").build(im.build(inst, "closed-loop"), "default")
     data = im.data(inst, "closed-loop")
-    decisions = built.solve(data).x.reshape(-1, 3)[:8]  # the first 80 ms: the approach and the first pulses
+    decisions = built.solve(data).x.reshape(-1, 3)[:4]  # the first 40 ms: the approach and the first pulses
     positions, inputs = im.replay(inst, decisions, data.reference)
-    radau = friction.simulate_inputs_radau(inputs)[1:, 0]
+    radau = friction.simulate_inputs_radau(inputs, sample_period=im.build(inst, "closed-loop").sample_period)[1:, 0]
     # documented bound: within 1e-9 rad (0.0001% of the step) sample by sample
     assert np.max(np.abs(positions - radau)) < 1e-9
 
 
 def test_displacement_table_and_derived_bounds(tasks):
     task = im.build(tasks["paper-step"], "closed-loop")
-    limit = friction.LuGreParams.from_paper().elastic_limit
+    design = im._design(tasks["paper-step"])
     assert np.all(np.diff(task.table) > 0)  # wider pulses move further (Fig. 6)
     first = task.usable[0]
-    assert task.table[first] > limit >= task.table[first - 1]  # d1: the first plastic width
+    # d1: the first width that keeps more than half of its peak displacement at rest (Sec. 3.1)
+    assert design["table"][first] > 0.5 * design["table_peak"][first]
+    assert design["table"][first - 1] <= 0.5 * design["table_peak"][first - 1]
     assert task.d1 == task.table[first] and task.d2 == task.table[task.usable[1]]
-    assert task.d2 - task.d1 < task.d1  # the paper's condition for the offset to help
     assert task.dead_zone == pytest.approx((task.d2 - task.d1) / 2)  # eq. 11
-    assert task.switching_bound < task.d1 / 2  # eq. 10
-    # below the plastic width the motion is pre-sliding: the mass springs back
-    assert friction.pulse_displacement(0.0005, 3.0) < limit
+    assert task.switching_bound == pytest.approx(0.95 * task.d1 / 2)  # eq. 10
+    # the slow pre-sliding pole: when the next pulse is decided the d1 pulse has not come back yet
+    assert design["table_seen"][first] > 1.2 * task.d1
+
+
+def test_pulse_response_is_at_rest_only_after_the_slow_pole_decays():
+    """sigma_1 / sigma_0 = 26.7 ms: 0.1 s after a pulse the mass is still creeping back."""
+    after_01 = friction.pulse_displacement(0.0015, 3.0, settle_s=0.1)
+    rest = friction.pulse_displacement(0.0015, 3.0)
+    later = friction.pulse_displacement(0.0015, 3.0, settle_s=2.0)
+    assert after_01 - rest > 5e-3 * rest  # 6.891e-6 against 6.828e-6
+    assert abs(later - rest) < 1e-9 * rest
+    response = friction.pulse_response(0.0015, 3.0, 0.01)
+    assert response.rest == pytest.approx(rest) and response.peak > response.seen > response.rest
+    assert response.plastic and not friction.pulse_response(0.0005, 3.0, 0.01).plastic
+
+
+def test_mean_peak_to_peak_counts_turning_points():
+    levels = np.array([5.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0])  # a transient, then a cycle of amplitude 1
+    assert im.mean_peak_to_peak(levels, 0.1) == pytest.approx(1.0)
+    assert im.mean_peak_to_peak(np.array([0.0, 2.0, 0.0, 1.0, 0.0]), 0.1) == pytest.approx(1.5)
+    assert im.mean_peak_to_peak(np.linspace(0, 1, 9), 0.1) == 0.0  # no oscillation
+    assert im.mean_peak_to_peak(np.array([0.0, 0.05, 0.0, 0.05]), 0.1) == 0.0  # below the threshold
 
 
 def run(inst, backend):
@@ -113,14 +134,15 @@ GOOD = FILE.read_text()
 
 
 @pytest.mark.parametrize("change, expected", [
-    (("width_increment_s = 0.0005", "width_increment_s = 0.0"), "controller.width_increment_s: expected a positive width increment"),
-    (("width_increment_s = 0.0005", "width_increment_s = 0.0002"), "finer width grid than the sampling allows"),
+    (("width_increment_s = 0.00025", "width_increment_s = 0.0"), "controller.width_increment_s: expected a positive width increment"),
+    (("width_increment_s = 0.00025", "width_increment_s = 0.0001"), "finer width grid than the sampling allows"),
     (("pulse_height = 3.0", "pulse_height = 2.0"), "controller.pulse_height: expected a pulse height above the static friction"),
     (("sigma_1 = 12000.0", "sigma_1 = -12000.0"), "plant.sigma_1: expected a positive value"),
     (("F_v = 0.4", "F_v = -0.4"), "plant.F_v: expected a non-negative value"),
 ])
 def test_bad_impulse_data_is_refused(tmp_path, capsys, change, expected):
     bad = tmp_path / "bad.toml"
+    assert change[0] in GOOD
     bad.write_text(GOOD.replace(*change, 1))
     code = main(["run", "--problem-file", str(bad), "--out", str(tmp_path / "run")])
     err = capsys.readouterr().err

@@ -32,9 +32,10 @@ def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> lis
     design = im.design(tuple(sorted(controller.items())))
     fig, ax = plt.subplots(figsize=(6, 3.6))
     widths_ms = design["widths"] * design["sample"] * 1e3
-    ax.plot(widths_ms, design["table"], "o-", ms=3)
-    ax.axhline(design["elastic_limit"], color="0.5", ls="--", lw=1, label="elastic limit F_s / sigma_0")
-    ax.axvspan(0, widths_ms[design["usable"][0]] - 0.25, color="0.9", label="pre-sliding (elastic)")
+    ax.plot(widths_ms, design["table"], "o-", ms=3, label="at rest (the controllers' table)")
+    ax.plot(widths_ms, design["table_seen"], "s--", ms=2, lw=0.8, label="one impulse period after the pulse started")
+    step_ms = widths_ms[0]
+    ax.axvspan(0, widths_ms[design["usable"][0]] - step_ms / 2, color="0.9", label="mostly elastic (springs back)")
     for name in ("d1", "d2"):
         ax.axhline(design[name], color="tab:red" if name == "d1" else "tab:orange", lw=0.8, label=f"{name} = {design[name]:.3g}")
     ax.set_yscale("log")

@@ -8,15 +8,17 @@ backend decides, once per impulse period, is the pulse: its width, its sign and 
 the controller is enabled at all (kind ``control``).
 
 From the displacement table (Fig. 6: the net displacement of one pulse from rest, per
-width) the task derives d1 (the smallest width whose displacement is plastic, i.e.
-exceeds the elastic limit F_s / sigma_0), d2 (the next), the switching bound
-0.95 d1 / 2 (< d1 / 2, eq. 10) and the dead zone (d2 - d1) / 2 (eq. 11). Controllers see
-only the nominal plant (the Fig. 7 table); a Monte-Carlo instance perturbs the plant
-they act on.
+width, see :func:`design`) the task derives d1 (the smallest width whose movement is
+non-elastic: it keeps more than half of its largest displacement at rest), d2 (the
+next), the switching bound 0.95 d1 / 2 (< d1 / 2, eq. 10) and the dead zone
+(d2 - d1) / 2 (eq. 11). Controllers see only the nominal plant (the Fig. 7 table); a
+Monte-Carlo instance perturbs the plant they act on.
 
 Verification re-simulates the returned decisions from rest with the model and scores the
-trace: final |error|, peak-to-peak limit-cycle amplitude over the last third of the
-horizon, time to settle in the dead zone, pulses used, re-activations, control effort;
+trace: final |error|, the limit cycle's mean peak to peak as Fig. 7 measures it
+(:func:`mean_peak_to_peak`) and its range over the last third of the horizon, time to
+settle in the dead zone, pulses used (and how many of them eq. 9 widened), dead-zone
+entries, re-activations, control effort;
 with a smoothed reference (``ruckig``: a jerk-limited reference for a larger move,
 against a plain step) also overshoot and settling time.
 """
@@ -39,7 +41,7 @@ from ocsuite.problems.instances import Instance, file_schema, key_path, merged_i
 
 NAME = "impulse_scheduling"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
-FORMULATION_VERSION = 2
+FORMULATION_VERSION = 3
 MOTION_KIND = "point-to-point"
 DRAW = "/draw="  # a Monte-Carlo draw's instance name: <family>/draw=<k>
 
@@ -138,20 +140,33 @@ def expand(doc: dict, source: str) -> list[Instance]:
 # -- the control task -----------------------------------------------------------------------------
 @functools.lru_cache(maxsize=16)
 def design(controller_items: tuple, nominal: tuple = ()) -> dict:
-    """Displacement table and the derived d1, d2, switching bound and dead zone for the
-    nominal plant (what the controllers know)."""
+    """The displacement table (Fig. 6) and the derived d1, d2, switching bound and dead zone
+    for the nominal plant (what the controllers know).
+
+    Each width's pulse is measured both ways (:func:`problems.friction.lugre.pulse_response`):
+    at rest (``table``) and one impulse period after it started (``table_seen``), where the
+    closed loop decides the next pulse. The controllers use the at-rest table: eqs. 10-12
+    bound the error where the mass comes to rest once the controller is off, and Fig. 6 is
+    the net displacement of a pulse; the one-period table shows how far the loop's view is
+    from it (the slow pre-sliding pole, see :mod:`problems.friction.lugre`). d1 is the
+    smallest width whose movement is non-elastic (Sec. 3.1; :attr:`PulseResponse.plastic`),
+    d2 the next; the switching bound is 0.95 d1 / 2 (eq. 10: below d1 / 2) and the dead zone
+    (d2 - d1) / 2 (eq. 11)."""
     c = dict(controller_items)
     params = friction.LuGreParams(**dict(nominal)) if nominal else friction.LuGreParams.from_paper()
     sample = 1.0 / c["sample_rate_hz"]
     increment = int(round(c["width_increment_s"] / sample))
     period = int(round(c["impulse_period_s"] / sample))
     widths = np.arange(increment, period + 1, increment)  # in samples
-    table = np.array([friction.pulse_displacement(w * sample, c["pulse_height"], params, sample_period=sample) for w in widths])
-    usable = friction.usable_widths(table, params)
+    responses = [friction.pulse_response(w * sample, c["pulse_height"], c["impulse_period_s"], params, sample_period=sample)
+                 for w in widths]
+    table = np.array([r.rest for r in responses])
+    usable = friction.usable_widths(responses)
     if len(usable) < 2:
         raise ValueError("controller: fewer than two pulse widths give plastic motion; raise pulse_height or the impulse period")
     d1, d2 = float(table[usable[0]]), float(table[usable[1]])
     return {"sample": sample, "increment": increment, "period": period, "widths": widths, "table": table,
+            "table_seen": np.array([r.seen for r in responses]), "table_peak": np.array([r.peak for r in responses]),
             "usable": usable, "d1": d1, "d2": d2, "min_width": int(widths[usable[0]]),
             "switching_bound": 0.95 * d1 / 2.0, "dead_zone": (d2 - d1) / 2.0, "elastic_limit": params.elastic_limit}
 
@@ -267,6 +282,29 @@ def data(instance: Instance, formulation: str, reference: SampledTrajectory | No
 
 
 # -- verification --------------------------------------------------------------------------------------
+def mean_peak_to_peak(levels: np.ndarray, threshold: float) -> float:
+    """Fig. 7's "mean peak to peak oscillation": the mean distance between successive
+    turning points of ``levels`` (the positions at the end of each impulse period over the
+    settled part), a reversal counting once the motion has gone back by more than
+    ``threshold``; 0 when the positions do not oscillate."""
+    extremes: list[float] = []
+    direction, pivot = 0, 0.0  # +1 rising, -1 falling; pivot: the extreme of the current move
+    low = high = float(levels[0]) if len(levels) else 0.0
+    for level in map(float, levels[1:]):
+        if direction == 0:  # before the first move: the start is not a turning point
+            low, high = min(low, level), max(high, level)
+            if level - low > threshold:
+                direction, pivot = 1, level
+            elif high - level > threshold:
+                direction, pivot = -1, level
+        elif (level - pivot) * direction >= 0:
+            pivot = level
+        elif (pivot - level) * direction > threshold:
+            extremes.append(pivot)
+            direction, pivot = -direction, level
+    return float(np.mean(np.abs(np.diff(extremes)))) if len(extremes) >= 2 else 0.0
+
+
 def replay(instance: Instance, decisions: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Positions and inputs per sample, re-simulated from rest from the decisions."""
     task = build(instance, "closed-loop")
@@ -309,12 +347,15 @@ def verify(instance: Instance, formulation: str, x: np.ndarray, given: ControlDa
     starts = np.arange(len(decisions)) * task.period_samples
     seen = np.abs(reference[np.minimum(starts, len(reference) - 1)]
                   - np.concatenate([[0.0], positions[starts[1:] - 1]]))
+    period_ends = positions[task.period_samples - 1::task.period_samples]
     in_band = (seen >= task.dead_zone) & (seen < task.switching_bound)  # where eq. 9 widens a pulse
     inside = seen < task.dead_zone
     metrics = {
         "final_error": final,
         "tail_error": tail_error,
-        "limit_cycle_pp": float(tail.max() - tail.min()),
+        # at the end of each impulse period (where the next pulse is decided), last third
+        "limit_cycle_pp": mean_peak_to_peak(period_ends[len(period_ends) * 2 // 3:], 0.05 * task.d1),
+        "limit_cycle_range": float(tail.max() - tail.min()),
         "settle_time_s": settle,
         "in_dead_zone": bool(final <= task.dead_zone),
         "pulses": int(np.count_nonzero(pulses)),
@@ -346,16 +387,19 @@ def score_motion(instance: Instance, formulation: str, x: np.ndarray, trajectory
 
 
 def derive(frame):
-    """``metric_improvement_vs_pid_impulse``: the tail error (largest |e| over the last third
-    of the horizon: a limit cycle's amplitude, a settled loop's final error) of the
-    ``pid-impulse`` row of the same instance, settings and smoother over this row's."""
+    """``metric_improvement_vs_pid_impulse`` and ``metric_improvement_vs_dead_zone_only``:
+    the tail error (largest |e| over the last third of the horizon: a limit cycle's
+    amplitude, a settled loop's final error) of the ``pid-impulse`` (``dead-zone-only``)
+    row of the same instance, settings and smoother over this row's."""
     mine = frame["problem"] == NAME
     if "metric_tail_error" not in frame or not mine.any():
         return frame
     keys = ["instance", "settings", "smoother", "repeat"]
-    base = frame[mine & (frame["backend"] == "pid-impulse")].set_index(keys)["metric_tail_error"]
-    reference = base.reindex(pd_index(frame.loc[mine, keys])).to_numpy()
-    frame.loc[mine, "metric_improvement_vs_pid_impulse"] = reference / frame.loc[mine, "metric_tail_error"].to_numpy()
+    for backend in ("pid-impulse", "dead-zone-only"):
+        base = frame[mine & (frame["backend"] == backend)].drop_duplicates(keys).set_index(keys)["metric_tail_error"]
+        reference = base.reindex(pd_index(frame.loc[mine, keys])).to_numpy()
+        column = f"metric_improvement_vs_{backend.replace('-', '_')}"
+        frame.loc[mine, column] = reference / frame.loc[mine, "metric_tail_error"].to_numpy()
     return frame
 
 

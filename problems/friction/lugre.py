@@ -6,12 +6,18 @@
     sigma_1(v) = sigma_1 exp(-(v / v_d)^2)                      (eq. 4)
     m dv/dt = u - F,  dx/dt = v
 
-The model is stiff (sigma_0 = 4.5e5, sigma_1 = 12000: a pole near -12000 1/s). It is
+The model has two time scales at rest (v = 0, the bristles linearised: m x'' + sigma_1 x'
++ sigma_0 x = 0 with the Fig. 7 table): a fast pole near -sigma_1/m = -12000 1/s and a
+slow pre-sliding pole near -sigma_0/sigma_1 = -37.5 1/s, a time constant
+sigma_1/sigma_0 = 26.7 ms. The slow pole is longer than the 10 ms impulse period: a pulse
+has not settled when the next one is decided (one 1.5 ms pulse of height 3 has moved the
+mass 1.24 times its final displacement 10 ms later), and the mass creeps back for about
+0.2 s; ``REST_S`` = 1 s after a pulse it is at rest to 1e-20 rad/s. The model is
 integrated with classical RK4 at a fixed substep (20 us by default, 25 substeps per
 0.5 ms control sample), compiled with numba: the input is piecewise constant on the
-control samples, so a fixed step that divides the sample never straddles a pulse edge,
-and the tests show the pulse displacements within 1e-5 relative of scipy's Radau at tight
-tolerance. numba is chosen because the whole inner loop (plant substeps and the 2 kHz
+control samples, so a fixed step that divides the sample never straddles a pulse edge;
+the pulse displacements agree with scipy's Radau at tight tolerance to within 3e-6
+relative (the tests assert 1e-5). numba is chosen because the whole inner loop (plant substeps and the 2 kHz
 PID) runs compiled while the impulse-level decisions, which solvers make at 100 Hz, stay
 in Python; a compiled CasADi function would need a C compiler at run time for the same
 speed.
@@ -27,6 +33,7 @@ import numpy as np
 
 SAMPLE_PERIOD_S = 0.0005
 SUBSTEPS = 25
+REST_S = 1.0  # after a pulse: the slow pole's creep has decayed (see the module notes)
 
 
 @dataclass(frozen=True)
@@ -145,7 +152,7 @@ def simulate_inputs_radau(inputs, params: LuGreParams | None = None, state=(0.0,
     return np.array(out)
 
 
-def pulse_inputs(width_s: float, height: float, settle_s: float = 0.1, sample_period: float = SAMPLE_PERIOD_S) -> np.ndarray:
+def pulse_inputs(width_s: float, height: float, settle_s: float = REST_S, sample_period: float = SAMPLE_PERIOD_S) -> np.ndarray:
     pulse_samples = int(round(width_s / sample_period))
     total = pulse_samples + int(round(settle_s / sample_period))
     inputs = np.zeros(total)
@@ -153,25 +160,55 @@ def pulse_inputs(width_s: float, height: float, settle_s: float = 0.1, sample_pe
     return inputs
 
 
-def pulse_displacement(width_s: float, height: float, params: LuGreParams | None = None,
-                       settle_s: float = 0.1, sample_period: float = SAMPLE_PERIOD_S) -> float:
-    """Net displacement of the mass, from rest, for one rectangular pulse of the given width
-    and height, once it is at rest again (``settle_s`` after the pulse, input zero)."""
+def _pulse_states(width_s: float, height: float, params: LuGreParams | None, settle_s: float,
+                  sample_period: float) -> np.ndarray:
     if not (math.isfinite(width_s) and width_s >= 0):
         raise ValueError(f"width_s: expected a non-negative pulse width, got {width_s}")
     if abs(width_s / sample_period - round(width_s / sample_period)) > 1e-9:
         raise ValueError(f"width_s: expected a multiple of the {sample_period:g} s control sample, got {width_s}")
     if not math.isfinite(height):
         raise ValueError("height: expected a finite force")
-    states = simulate_inputs(pulse_inputs(width_s, height, settle_s, sample_period), params, sample_period=sample_period)
-    return float(states[-1, 0])
+    return simulate_inputs(pulse_inputs(width_s, height, settle_s, sample_period), params, sample_period=sample_period)
 
 
-def usable_widths(displacements, params: LuGreParams | None = None) -> np.ndarray:
-    """Indices of the widths whose displacement is plastic: larger than the elastic limit
-    F_s / sigma_0 (below it the motion is pre-sliding and springs back)."""
-    limit = _params(params).elastic_limit
-    return np.flatnonzero(np.asarray(displacements) > limit)
+def pulse_displacement(width_s: float, height: float, params: LuGreParams | None = None,
+                       settle_s: float = REST_S, sample_period: float = SAMPLE_PERIOD_S) -> float:
+    """Net displacement of the mass, from rest, for one rectangular pulse of the given width
+    and height, ``settle_s`` after the pulse (input zero): by default at rest (Fig. 6)."""
+    return float(_pulse_states(width_s, height, params, settle_s, sample_period)[-1, 0])
+
+
+@dataclass(frozen=True)
+class PulseResponse:
+    """One pulse from rest: the largest displacement it reaches (``peak``), the displacement
+    when the next pulse is decided, one impulse period after this one started (``seen``),
+    and at rest (``rest``, ``REST_S`` after the pulse)."""
+
+    peak: float
+    seen: float
+    rest: float
+
+    @property
+    def plastic(self) -> bool:
+        """Section 3.1's "non elastic movement": the pulse keeps more than half of the
+        largest displacement it reached; below that most of the motion is pre-sliding and
+        springs back (Sec. 2.4, Fig. 5)."""
+        return abs(self.rest) > 0.5 * abs(self.peak)
+
+
+def pulse_response(width_s: float, height: float, period_s: float, params: LuGreParams | None = None,
+                   sample_period: float = SAMPLE_PERIOD_S) -> PulseResponse:
+    """The displacement table's entry for one width, both ways (see :class:`PulseResponse`)."""
+    positions = _pulse_states(width_s, height, params, REST_S, sample_period)[:, 0]  # at t = k samples
+    direction = 1.0 if height >= 0 else -1.0
+    period = int(round(period_s / sample_period))
+    return PulseResponse(peak=direction * float(np.max(direction * positions)),
+                         seen=float(positions[min(period, len(positions) - 1)]), rest=float(positions[-1]))
+
+
+def usable_widths(responses: list[PulseResponse]) -> np.ndarray:
+    """Indices of the widths whose movement is plastic (:attr:`PulseResponse.plastic`)."""
+    return np.flatnonzero([r.plastic for r in responses])
 
 
 @numba.njit(cache=True)

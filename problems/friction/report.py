@@ -27,6 +27,7 @@ def impulse_table(frame: pd.DataFrame) -> list:
     parts = [document.table("impulse_scheduling-controllers",
                             ["instance", "controller", "smoother", "final |e|", "tail |e|", "limit cycle p-p", "d1",
                              "settle (s)", "pulses", "re-activations", "x better than pid-impulse", "overshoot (%)"], rows)]
+    parts += displacement_table(frame)
     draws = frame[frame["instance"].map(is_draw).astype(bool)].copy()
     if len(draws):
         draws["family"] = draws["instance"].str.split("/").str[0]
@@ -39,10 +40,56 @@ def impulse_table(frame: pd.DataFrame) -> list:
         parts.append(document.table("impulse_scheduling-monte-carlo",
                                     ["Monte Carlo", "controller", "draws", "final error in dead zone", "median |e|",
                                      "90% |e|", "max |e|", "median tail |e|"], mc))
+        parts.append(offset_ablation(draws))
         verdicts = _schedule_verdicts(draws)
         if verdicts:
             parts.append(Text("\n".join(verdicts)))
     return parts
+
+
+def displacement_table(frame: pd.DataFrame) -> list:
+    """The displacement table of the bundled controller settings (``impulse_scheduling.toml``),
+    both ways: at rest (what the controllers use) and one impulse period after the pulse
+    started (where the closed loop decides the next one)."""
+    from ocsuite.problems.friction import impulse_scheduling as im
+    from ocsuite.problems.instances import bundled_file, load_instance_file
+
+    if "metric_d1" not in frame or frame.empty:
+        return []
+    instance = next(i for i in load_instance_file(bundled_file(im.PROBLEM.instance_files[0])) if i.name == "paper-step")
+    d = im.design(tuple(sorted(instance.data["controller"].items())))
+    rows = []
+    for k, width in enumerate(d["widths"]):
+        rows.append([f"{width * d['sample'] * 1e3:g}", f"{d['table_peak'][k]:.4g}", f"{d['table_seen'][k]:.4g}",
+                     f"{d['table'][k]:.4g}", f"{d['table_seen'][k] / d['table'][k]:.3f}",
+                     "yes" if k in d["usable"] else "no", {0: "d1", 1: "d2"}.get(list(d["usable"]).index(k), "")
+                     if k in d["usable"] else ""])
+    return [Text("Displacement table (Fig. 6) of the bundled controller settings: each pulse from rest, "
+                 "its peak, where it is when the next pulse is decided (one impulse period after it started) and at "
+                 "rest; a width is plastic when it keeps more than half its peak at rest (Sec. 3.1)."),
+            document.table("impulse_scheduling-displacements",
+                           ["width (ms)", "peak", "after one period", "at rest", "period / rest", "plastic", ""], rows)]
+
+
+def offset_ablation(draws: pd.DataFrame) -> document.Table:
+    """Sec. 3.4 over the Monte-Carlo draws: the limit-cycle offset against pid-impulse and
+    against the dead zone alone, with how often eq. 9 widened a pulse."""
+    rows = []
+    for family, group in draws.groupby("family", sort=True):
+        for backend, g in group[group.backend.isin(["pid-impulse", "dead-zone-only", "limit-cycle-offset"])].groupby(
+                "backend", sort=True):
+            ratio = g.get("metric_improvement_vs_pid_impulse", pd.Series(dtype=float))
+            vs_dz = g.get("metric_improvement_vs_dead_zone_only", pd.Series(dtype=float))
+            acted = (g["metric_offset_pulses"] > 0).mean() if "metric_offset_pulses" in g else math.nan
+            rows.append([family, backend, str(len(g)), f"{g['metric_tail_error'].median():.3g}",
+                         f"{g['metric_tail_error'].quantile(0.1):.3g}-{g['metric_tail_error'].quantile(0.9):.3g}",
+                         _fmt(float(ratio.median())), _fmt(float(vs_dz.median())),
+                         f"{100 * acted:.0f}%" if not math.isnan(acted) else "-",
+                         _fmt(float(g["metric_offset_pulses"].median())) if "metric_offset_pulses" in g else "-"])
+    return document.table("impulse_scheduling-offset-ablation",
+                          ["Monte Carlo", "controller", "draws", "median tail |e|", "tail |e| 10-90%",
+                           "median x better than pid-impulse", "median x better than dead-zone-only",
+                           "draws where eq. 9 widened a pulse", "median widened pulses"], rows)
 
 
 def _schedule_verdicts(draws: pd.DataFrame) -> list[str]:
