@@ -170,6 +170,20 @@ def test_range_limits_hold_and_cost_residual(targets):
     assert limited.metrics["relative_error"] > 1e-3
 
 
+@pytest.mark.parametrize("name, inside", [("paper-eq20-range-limited", False), ("paper-eq20-range-limited-outside", False),
+                                           ("paper-eq20-range-limited-inside", True)])
+def test_range_limited_scale_of_eq20(targets, name, inside):
+    inst = targets[name]
+    result = solvers.get_backend("scipy-lsq").build(ia.build(inst, "nearest"), "default").solve(None)
+    m = ia.verify(inst, "nearest", result.x).metrics
+    # the largest arm of eq. 20's network (a_231 = 2 x 3.1788) fixes the largest scale
+    assert m["scale_limit_closed_form"] == pytest.approx(inst.data["damper_upper_bound"] / 6.357691, rel=1e-6)
+    assert m["scale_limit"] == pytest.approx(m["scale_limit_closed_form"], rel=1e-9)
+    assert (m["scale_limit"] > 1.0) == inside
+    assert (m["relative_error"] < 1e-9) == inside and (m["relative_error"] > 1e-4) == (not inside)
+    assert "scale_limit" not in ia.verify(targets["paper-eq20"], "nearest", result.x).metrics
+
+
 def test_damper_schedule_smoothed_with_ruckig(targets):
     inst = targets["peg-insertion-schedule"]
     result = solvers.get_backend("scipy-lsq").build(ia.build(inst, "nearest"), "default").solve(None)
@@ -198,6 +212,10 @@ def test_region_is_the_parallelogram_of_fig_10():
     # the lines parallel to the middle cylinder lie sin(60) on either side of its axis
     assert m["family_middle_line_low"] == pytest.approx(-math.sin(math.radians(60)), abs=0.02)
     assert m["family_middle_line_high"] == pytest.approx(math.sin(math.radians(60)), abs=0.02)
+    assert (m["parallelogram_low"], m["parallelogram_high"]) == pytest.approx((-math.sin(math.radians(60)),
+                                                                                math.sin(math.radians(60))))
+    # eq. 19's upper end 8 is sharp: every region point is dominant up to gamma = 8, one barely further
+    assert m["family_gamma_max"] == pytest.approx(8.0, abs=1e-3)
     # eq. 20's point is inside, and gamma = 12 at that point is not implementable
     assert ar.family_region(np.array([0.1]), np.array([0.6]))[0]
     assert not ar.family_region(np.array([0.1]), np.array([0.6]), gamma_range=(0.01, 12.0))[0]

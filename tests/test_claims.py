@@ -24,7 +24,7 @@ def test_claims_without_rows_are_not_run():
     frame = impulse_rows(1e-6).iloc[0:0]
     result, _ = verdicts(frame)
     assert len(result) == len(CLAIMS) == len({c.key for c in CLAIMS})
-    model_only = {"gp-sec41-area-ratio"}
+    model_only = {"gp-sec41-area-ratio", "gp-sec22-basis-count"}
     assert {k for k, v in result.items() if v != "not run"} == model_only
     assert result["gp-sec41-area-ratio"] == "yes"
 

@@ -16,6 +16,11 @@ itself (never the solver's):
 - complementarity: the largest |g_i| times the distance of alpha_i to the bound that g_i
   pushes against (g = P alpha + q), over max(1, |q|_inf max(1, |alpha|_inf)).
 
+With range-limited dampers the suite also measures the largest scale s of the target
+that the bounded network implements exactly (:func:`scale_limit`, an LP it solves itself)
+and its closed form a_max / (largest damper of eqs. 2-3 for J A_t* J^T, eq. 16;
+:func:`problems.accommodation.model.range_limited_scale`).
+
 A ``schedule`` instance moves the task point along a segment under a uniform time law
 (for example a peg tip advancing during insertion); one block-diagonal QP holds every
 point, and the damper values along the path are a trajectory for a smoother under the
@@ -38,7 +43,7 @@ from ocsuite.problems.instances import Instance, file_schema, key_path, merged_i
 
 NAME = "inverse_accommodation"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
-FORMULATION_VERSION = 1
+FORMULATION_VERSION = 2
 MOTION_KIND = "path"
 WRISTS = {"planar": 3, "stewart": 6, "parallel-2dof": 2}
 
@@ -250,6 +255,22 @@ def kkt_residuals(qp: QP, x: np.ndarray) -> dict:
             "kkt_complementarity": float(np.max(np.abs(comp))) / (scale_q * scale_x)}
 
 
+def scale_limit(instance: Instance) -> float:
+    """The largest s for which s A_t* is implemented exactly within the damper bounds: the LP
+    max s s.t. M alpha = s y, 0 <= alpha <= bounds (M, y of :func:`least_squares_block`),
+    solved by the suite (HiGHS through scipy), single-point range-limited instances only."""
+    from scipy.optimize import linprog
+
+    qp = build(instance, "nearest")
+    M, y = qp.least_squares
+    size = M.shape[1]
+    cost = np.zeros(size + 1)
+    cost[-1] = -1.0
+    result = linprog(cost, A_eq=np.hstack([M, -y[:, None]]), b_eq=np.zeros(len(y)),
+                     bounds=[(0.0, float(u)) for u in qp.ub] + [(0.0, None)], method="highs")
+    return float(result.x[-1]) if result.status == 0 else math.nan
+
+
 def split(instance: Instance, x: np.ndarray) -> np.ndarray:
     n = instance.data["n"]
     return np.asarray(x, dtype=float).reshape(-1, n * n)
@@ -294,6 +315,10 @@ def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
         "damper_min": float(np.min(alphas)),
         "points": len(alphas),
     }
+    if d["damper_upper_bound"] is not None and not d["schedule"]:
+        A_j = model.inverse_accommodation(np.asarray(d["target"]), jacobian(d["wrist"], d["point"]))
+        metrics.update({"damper_upper_bound": float(d["damper_upper_bound"]), "scale_limit": scale_limit(instance),
+                        "scale_limit_closed_form": model.range_limited_scale(A_j, d["damper_upper_bound"])})
     verified = (kkt["kkt_primal"] <= tol["bounds"] and kkt["kkt_dual"] <= tol["kkt"]
                 and kkt["kkt_complementarity"] <= tol["kkt"] and min(margins) >= -tol["bounds"] * scale)
     return Verification(

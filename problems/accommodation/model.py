@@ -119,6 +119,22 @@ def basis_coefficients(A: Any) -> np.ndarray:
     return np.array(out)
 
 
+def range_limited_scale(A: Any, a_max: float) -> float:
+    """The largest s such that s A is synthesised with every damper <= a_max (Section 5):
+    a_max over the largest damper of eqs. 2-3 (all of them scale with s); nan if A is not
+    dominant (then no s > 0 is synthesisable).
+
+    It is exact when that largest damper is an arm of eq. 3: in any decomposition (eq. 4)
+    A_ik = alpha_(ik,+) - alpha_(ik,-), so the larger arm 2 max(alpha_(ik,+/-)) is at least
+    2 |A_ik|, the arm of eq. 3. Where a single damper of eq. 2 is the largest it is only a
+    lower bound (moving weight from a_i onto both arms of a pair lowers a_i)."""
+    A = as_square(A)
+    if not is_dominant(A):
+        return math.nan
+    largest = max(float(np.max(values)) for values in damper_values(A))
+    return math.inf if largest <= 0.0 else float(a_max) / largest
+
+
 def network_dampers(alpha: Any, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Damper accommodations of the fully connected lattice for basis coefficients alpha:
     a_i = alpha_i, a_ik2 = 2 alpha_(ik,+) (cross arms), a_ik1 = 2 alpha_(ik,-) (parallel arms)."""
@@ -174,6 +190,13 @@ def planar_cylinder_axes() -> list[tuple[np.ndarray, np.ndarray]]:
     rows = planar_joint_from_platform()
     points = [np.array([-0.5, 0.0]), np.array([-0.5, 0.0]), np.array([0.5, 0.0])]
     return [(p, r[:2] / np.linalg.norm(r[:2])) for p, r in zip(points, rows)]
+
+
+def planar_base_joints() -> list[np.ndarray]:
+    """Base joints of the nominal planar wrist (Fig. 10: unit cylinders), b_i = r_i - l_i in
+    the platform frame: (-1, -sin 60) for the left cylinder, (0, -sin 60) for the middle and
+    right ones, a base plate of unit length."""
+    return [p - l for p, l in planar_cylinder_axes()]
 
 
 def planar_family_matrices(t_x, t_y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -13,17 +13,23 @@ points where every gamma of a range gives a dominant A_j = 3 M_x + M_y + gamma M
 (eqs. 21-23). gamma = 0 itself is excluded: diag(3, 1, 0) is not positive definite and
 gives a dominant (boundary) A_j at every point, so the range starts just above 0.
 
+The sharp end of eq. 19's range: each row margin of A_j(gamma) is a concave, piecewise
+linear function of gamma, so every point has a largest gamma* with A_j dominant for all
+gamma in (0, gamma*] (:func:`family_gamma_max`, in closed form); the smallest gamma* over
+the LP region is the largest upper end eq. 19 can have.
+
 The paper's description of the region (Fig. 10): the parallelogram bounded by the axes
 of the left and right cylinders (lines EC, FB) and by two lines parallel to the middle
-cylinder (EB, CF). Verification re-checks every LP answer with the model and measures
-the region against that description.
+cylinder (EB, CF). The geometry fixes those two lines (:func:`paper_parallelogram`).
+Verification re-checks every LP answer with the model and measures the region against
+that parallelogram.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
+import itertools
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -35,7 +41,7 @@ from ocsuite.problems.instances import Instance, file_schema, key_path, merged_i
 
 NAME = "accommodation_region"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
-FORMULATION_VERSION = 1
+FORMULATION_VERSION = 2
 MOTION_KIND = "none"
 PAIRS = ((0, 1), (0, 2), (1, 2))
 REGION_T = 1e-9
@@ -169,6 +175,30 @@ def family_region(t_x: np.ndarray, t_y: np.ndarray, diagonal=(3.0, 1.0), gamma_r
     return ok
 
 
+def family_gamma_max(t_x: np.ndarray, t_y: np.ndarray, diagonal: tuple[float, float] = (3.0, 1.0)) -> np.ndarray:
+    """gamma* per point: the largest gamma with A_j = a M_x + b M_y + g M_theta (eqs. 21-23)
+    dominant for every g in (0, gamma*] (inf: every gamma; 0: none).
+
+    A row margin is P_ii + g Q_ii - sum_m |P_im + g Q_im| (P = a M_x + b M_y, Q = M_theta),
+    the minimum over sign choices sigma_m of the lines (P_ii - sum sigma_m P_im)
+    + g (Q_ii - sum sigma_m Q_im). With every margin >= 0 at g = 0 (diag(a, b, 0) gives a
+    dominant A_j everywhere), gamma* is the smallest root p / -q of a falling line."""
+    Mx, My, Mt = model.planar_family_matrices(t_x, t_y)
+    P = diagonal[0] * Mx + diagonal[1] * My
+    n = P.shape[-1]
+    tol = 1e-12 * max(1.0, float(np.abs(P).max()))
+    out = np.full(np.shape(P)[:-2], np.inf)
+    for i in range(n):
+        others = [m for m in range(n) if m != i]
+        for signs in itertools.product((1.0, -1.0), repeat=n - 1):
+            p = P[..., i, i] - sum(sg * P[..., i, m] for sg, m in zip(signs, others))
+            q = Mt[..., i, i] - sum(sg * Mt[..., i, m] for sg, m in zip(signs, others))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                root = np.where(q < 0, np.maximum(p, 0.0) / -q, np.inf)
+            out = np.minimum(out, np.where(p < -tol, 0.0, root))
+    return out
+
+
 def band_coordinates(t_x: np.ndarray, t_y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """(s_side, s_middle, width): s_side is the signed distance from the left cylinder's axis
     across to the right one's (the two are parallel; the right axis is at ``width``),
@@ -182,23 +212,42 @@ def band_coordinates(t_x: np.ndarray, t_y: np.ndarray) -> tuple[np.ndarray, np.n
     return s_side, s_middle, width
 
 
+def paper_parallelogram() -> tuple[float, float, float]:
+    """Fig. 10's parallelogram in band coordinates, from the wrist's geometry alone:
+    (width, low, high) with 0 <= s_side <= width (the side cylinders' axes EC, FB) and
+    low <= s_middle <= high (EB, CF, parallel to the middle axis AD).
+
+    EB and CF pass through the right cylinder's platform joint r_3 and the left cylinder's
+    base joint b_1, the wrist's two joints off the middle axis, each other's image under its
+    half-turn about the middle cylinder's midpoint: sin 60 on either side of the axis (the
+    unit platform times the sine of its 60 degrees to the middle cylinder)."""
+    _, (r2, l2), (r3, _) = model.planar_cylinder_axes()
+    b1 = model.planar_base_joints()[0]
+    _, _, width = band_coordinates(np.array(0.0), np.array(0.0))
+    n2 = np.array([l2[1], -l2[0]])
+    ends = sorted((float(n2 @ (r3 - r2)), float(n2 @ (b1 - r2))))
+    return width, ends[0], ends[1]
+
+
 def compare_with_paper(X: np.ndarray, Y: np.ndarray, region: np.ndarray) -> dict:
-    """How the region compares with Fig. 10's parallelogram (module docstring)."""
+    """How the region compares with Fig. 10's parallelogram (:func:`paper_parallelogram`);
+    ``middle_line_low/high`` are the region's own extremes across the middle axis."""
     s_side, s_middle, width = band_coordinates(X, Y)
+    _, low, high = paper_parallelogram()
     step = max(np.diff(X[0]).max(), np.diff(Y[:, 0]).max())
+    geometry = {"side_axes_width": width, "parallelogram_low": low, "parallelogram_high": high}
     if not region.any():
         return {"region_between_side_axes": math.nan, "parallelogram_mismatch": math.nan,
-                "middle_line_low": math.nan, "middle_line_high": math.nan, "side_axes_width": width}
+                "middle_line_low": math.nan, "middle_line_high": math.nan, **geometry}
     inside_band = (s_side >= -step) & (s_side <= width + step)
-    low, high = float(s_middle[region].min()), float(s_middle[region].max())
     parallelogram = (s_side >= 0) & (s_side <= width) & (s_middle >= low) & (s_middle <= high)
     return {
         "region_between_side_axes": float(inside_band[region].mean()),
         "side_axes_touched": float(min(s_side[region].min() - 0.0, width - s_side[region].max())),
         "parallelogram_mismatch": float(np.sum(region != parallelogram) / max(1, np.sum(parallelogram))),
-        "middle_line_low": low,
-        "middle_line_high": high,
-        "side_axes_width": width,
+        "middle_line_low": float(s_middle[region].min()),
+        "middle_line_high": float(s_middle[region].max()),
+        **geometry,
     }
 
 
@@ -240,6 +289,7 @@ def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
         "family_a": float(d["family_diagonal"][0]), "family_b": float(d["family_diagonal"][1]),
         "family_gamma_low": float(d["family_gamma_range"][0]), "family_gamma_high": float(d["family_gamma_range"][1]),
         "family_fine_region_fraction": float(family_fine.mean()),
+        "family_gamma_max": float(family_gamma_max(X, Y, d["family_diagonal"])[region].min()) if region.any() else math.nan,
         "lp_violation": float(max(violations)),
         **compare_with_paper(X, Y, region),
     }
