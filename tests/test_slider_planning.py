@@ -164,3 +164,32 @@ def test_acceleration_limited_circle_has_no_failed_point(plans):
     assert result.status == "optimal" and check.verified
     assert check.metrics["failed_points"] == 0
     assert check.metrics["acceleration_violation"] <= 1e-9 and check.metrics["step_violation_mm"] <= 1e-9
+
+
+def test_the_line_starts_misaligned_and_the_path_turns_it(plans):
+    """Fig. 6: the initial sliders hold the line's start with the major axis 30 deg off the
+    perpendicular; raw turns it at once, rate-limited (from the initial sliders) within V_max dt a step."""
+    inst = plans["line-directional"]
+    robot = sp.robot_of(inst)
+    start = np.asarray(inst.data["initial_sliders_mm"], dtype=float)
+    assert np.linalg.norm(robot.net_force(start, [-80.0, 0.0])) < 0.01
+    _, raw = solve(inst, "raw", "casadi-ipopt")
+    result, limited = solve(inst, "rate-limited", "casadi-ipopt")
+    for check in (raw, limited):
+        assert check.verified and check.metrics["initial_axis_error_deg"] == pytest.approx(30.0, abs=0.1)
+    assert raw.metrics["aligned_from_s"] == 0.0 and raw.metrics["mean_axis_error_deg"] < 1e-3
+    first = result.x[:6]
+    assert np.max(np.abs(first - start.reshape(-1))) <= limited.metrics["step_limit_mm"] + 1e-6
+    assert limited.metrics["largest_step_mm"] <= limited.metrics["step_limit_mm"] + 1e-5
+    assert 0.0 < limited.metrics["aligned_from_s"] <= 4.0
+    errors = [sp.single.stiffness_metrics(K, np.array([1.0, 0.0]))["axis_error_deg"]
+              for K in (robot.stiffness(l.reshape(3, 2), p) for l, p in
+                        zip(limited.artifacts["sliders"], limited.artifacts["points"]))]
+    assert errors[0] > 20.0 and max(errors[int(limited.metrics["aligned_from_s"] / 0.1):]) <= 1.0
+
+
+def test_rate_limit_from_initial_is_refused_with_the_transcription(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(GOOD.replace('formulations = ["raw", "rate-limited"]\n', ""))
+    code = main(["run", "--problem-file", str(bad), "--out", str(tmp_path / "run")])
+    assert code == 2 and "instance[3].rate_limit_from_initial: only for the sequences" in capsys.readouterr().err

@@ -117,3 +117,72 @@ def test_ruckig_transition_respects_limits_and_reports_drift(instances):
     scores = ss.score_motion(inst, "smooth", result.x, trajectory)
     assert scores["motion_duration_s"] == trajectory.duration
     assert scores["motion_drift_mm"] > 0 and np.isfinite(scores["motion_drift_mm"])
+
+
+def test_the_directional_map_expands_points_times_directions():
+    from ocsuite.problems.instances import bundled_file, load_instance_file
+
+    family = load_instance_file(bundled_file("directional_map.toml"))
+    assert len(family) == 9 * 12
+    names = {inst.name: inst for inst in family}
+    centre = names["directional-map/x=0,y=0,u=105"]
+    assert centre.data["point_mm"] == [0.0, 0.0] and centre.data["direction_deg"] == 105.0
+    assert sorted({inst.data["direction_deg"] for inst in family}) == [15.0 * k for k in range(12)]
+
+
+def test_initial_kappa_is_taken_at_the_asked_point(instances):
+    centre = ss.initial_metrics(instances["centre-isotropic-full"])
+    assert centre["kappa"] == pytest.approx(1.4585, abs=1e-4)
+    assert centre["net_force_N"] < 0.01 and centre["slack_cables"] == 0  # l^0 rests at the centre
+    corner = ss.initial_metrics(instances["grid-max-stiffness/x=100,y=100"])
+    # held there, l^0 leaves cables slack and pulls the end-effector back with several newtons
+    assert corner["slack_cables"] >= 1 and corner["net_force_N"] > 1.0
+    grid = [ss.initial_metrics(i)["kappa"] for n, i in instances.items() if n.startswith("grid-max-stiffness/")]
+    assert len({round(k, 6) for k in grid}) > 20
+
+
+def test_held_stiffness_is_eq6_where_every_cable_is_taut_and_drops_slack_ones():
+    from ocsuite.problems.cable_robot import CableRobot
+
+    robot = CableRobot.from_paper()
+    l0 = np.array([[200.0, 180.0], [192.9, 180.0], [169.2, 180.0]])
+    assert np.allclose(robot.held_stiffness(l0, [0.0, 0.0]), robot.stiffness(l0, [0.0, 0.0]))
+    point = np.array([100.0, 100.0])
+    taut = robot.extensions(l0, point) > 0
+    assert not taut.all()
+    u = (robot.pulleys(l0) - point) / np.linalg.norm(robot.pulleys(l0) - point, axis=1, keepdims=True)
+    d = np.linalg.norm(robot.pulleys(l0) - point, axis=1)
+    f = robot.tensions(l0, point)
+    expected = sum(robot.spring_rates[i] * np.outer(u[i], u[i]) + f[i] / d[i] * (np.eye(2) - np.outer(u[i], u[i]))
+                   for i in np.flatnonzero(taut))
+    assert np.allclose(robot.held_stiffness(l0, point), expected)
+
+
+@pytest.mark.parametrize("point", [(0.0, 0.0), (60.0, 60.0)])
+def test_sampled_configurations_are_feasible_and_their_axes_hold(instances, point):
+    import dataclasses
+
+    robot = ss.robot_of(instances["directional-centre-u0"])
+    sliders, angles = ss.sampled_configurations(robot, point)
+    assert len(sliders) > 1000
+    base = instances["directional-centre-u0"]
+    for j in np.linspace(0, len(sliders) - 1, 7).astype(int):
+        u = (angles[j] - 90.0) % 180.0  # the direction this configuration is perpendicular to
+        inst = dataclasses.replace(base, data={**base.data, "point_mm": list(point), "direction_deg": float(u)})
+        check = ss.verify(inst, "squared", sliders[j].reshape(-1))
+        assert check.verified and check.metrics["axis_error_deg"] < 1e-6
+
+
+@pytest.mark.parametrize("change, expected", [
+    (("directions_deg = [0.0, 165.0, 12]", "directions_deg = [0.0, 165.0, 12]\ndirection_deg = 30.0"),
+     "expected exactly one of 'direction_deg' or 'directions_deg'"),
+    (('objective = "directional"', 'objective = "isotropic"'), "directions_deg: only for the directional objective"),
+])
+def test_bad_direction_families_are_refused(tmp_path, capsys, change, expected):
+    from ocsuite.benchmarks.cli import main
+    from ocsuite.problems.instances import bundled_file
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text(bundled_file("directional_map.toml").read_text().replace(*change))
+    code = main(["run", "--problem-file", str(bad), "--out", str(tmp_path / "run")])
+    assert code == 2 and expected in capsys.readouterr().err

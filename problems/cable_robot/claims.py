@@ -4,10 +4,13 @@ slider planning (Section IV)."""
 from __future__ import annotations
 
 
+import numpy as np
+
 from ocsuite.benchmarks.claims import fmt as _g
 from ocsuite.benchmarks.claims import has_metrics as _has
 from ocsuite.benchmarks.claims import rows_of as _rows
 from ocsuite.problems.base import Claim
+from ocsuite.problems.cable_robot.report import directional_map
 
 ISOTROPIC = ("smooth", "eq8")
 
@@ -59,26 +62,79 @@ def zhou_redundancy_wider(frame):
     return f"eq. 10 {_g(a)} with every slider, {_g(b)} with tensions only ({100 * (a / b - 1):+.1f}%)", bool(a > 1.01 * b)
 
 
-def zhou_directional_point(frame):
-    every = _rows(frame, "stiffness_shaping", "directional-*", formulations=("squared", "eq9"), successful=False)
-    rows = every[every["success"]]
-    if every.empty or not _has(rows, "axis_error_deg"):
+def zhou_directional_map(frame):
+    pairs = directional_map(frame)
+    if pairs is None:
         return None
-    missing = sorted(set(every["instance"]) - set(rows["instance"]))
-    worst = rows.groupby("instance")["metric_axis_error_deg"].min().max()
-    text = f"axis error at most {_g(worst)} deg over {rows['instance'].nunique()} instances (best row each)"
-    if missing:
-        text += f"; no successful row for {', '.join(missing)}"
-    return text, bool(not missing and worst <= 0.1)
+    reached = int(pairs["reached"].sum())
+    centre = pairs[(pairs["x"] == 0) & (pairs["y"] == 0)]
+    missed = centre[~centre["reached"]]
+    worst = pairs.sort_values("axis_error_deg", ascending=False, na_position="first").head(3)
+    text = (f"{reached} of {len(pairs)} (point, u) pairs reached ({100 * reached / len(pairs):.0f}%); at the centre "
+            f"{int(centre['reached'].sum())} of {len(centre)}")
+    if len(missed):
+        text += " (not u = " + ", ".join(f"{u:g}" for u in missed["u"]) + " deg)"
+    if reached < len(pairs):
+        text += "; worst: " + ", ".join(f"{_g(r.axis_error_deg)} deg at u = {r.u:g}, ({r.x:g}, {r.y:g})"
+                                        for r in worst.itertuples())
+    return text, bool(reached == len(pairs))
+
+
+def _axis_arc(angles: np.ndarray) -> tuple[float, float]:
+    """The arc (start, end) deg, end possibly past 180, that holds every angle: the
+    complement of the widest empty gap on the 180 deg circle."""
+    a = np.sort(np.asarray(angles) % 180.0)
+    gaps = np.diff(np.concatenate([a, [a[0] + 180.0]]))
+    k = int(np.argmax(gaps))
+    start = a[(k + 1) % len(a)]
+    return float(start), float(start + 180.0 - gaps[k])
+
+
+def unreachable_directions() -> str:
+    """The cause the suite measures for the directional misses (model only): over sampled
+    feasible configurations the pairs of the map that no configuration reaches."""
+    from ocsuite.problems.cable_robot import stiffness_shaping as ss
+    from ocsuite.problems.instances import bundled_file, load_instance_file
+
+    instances = load_instance_file(bundled_file("directional_map.toml"))
+    robot = ss.robot_of(instances[0])
+    samples, far = {}, []
+    for inst in instances:
+        point = tuple(inst.data["point_mm"])
+        if point not in samples:
+            samples[point] = ss.sampled_configurations(robot, point, inst.data["external_force_N"],
+                                                       inst.data["extension_margin_mm"])[1]
+        error = ss.sampled_axis_error(samples[point], inst.data["direction_deg"])
+        if error > 1.0:
+            far.append((point, inst.data["direction_deg"], error))
+    if not far:
+        return ""
+    start, end = _axis_arc(samples[(0.0, 0.0)])
+    centre = [(u, e) for p, u, e in far if p == (0.0, 0.0)]
+    text = (f"measured on the model, independent of the solvers: over sampled feasible configurations (every l_i2 on "
+            f"a 10 mm grid, eq. 1's tensions along their feasible line) {len(far)} of the map's {len(instances)} pairs "
+            f"have no configuration within 1 deg of perpendicular, at {len({p for p, _, _ in far})} of its "
+            f"{len(samples)} points; at the centre the major axis stays within [{start:.0f}, {end:.0f}] deg")
+    if centre:
+        text += (", so u = " + ", ".join(f"{u:g}" for u, _ in centre) + " deg stay "
+                 f"{min(e for _, e in centre):.1f} to {max(e for _, e in centre):.1f} deg off")
+    return text
 
 
 def zhou_line_perpendicular(frame):
     rows = _rows(frame, "slider_planning", "line-directional", formulations=("raw", "rate-limited"))
-    if not _has(rows, "mean_axis_error_deg"):
+    if not _has(rows, "mean_axis_error_deg", "initial_axis_error_deg", "aligned_from_s", "duration_s"):
         return None
-    per = rows.groupby("formulation")["metric_mean_axis_error_deg"].min()
-    return ("mean axis error " + ", ".join(f"{f} {_g(v)} deg" for f, v in per.items()),
-            bool(len(per) == 2 and per.max() <= 1.0))
+    initial = rows["metric_initial_axis_error_deg"].min()
+    parts, turned = [], []
+    for formulation, group in rows.groupby("formulation"):
+        best = group.loc[group["metric_aligned_from_s"].fillna(float("inf")).idxmin()]
+        aligned = best["metric_aligned_from_s"]
+        parts.append(f"{formulation} within 1 deg from {_g(aligned)} s of {_g(best['metric_duration_s'])} s "
+                     f"(mean axis error {_g(best['metric_mean_axis_error_deg'])} deg)")
+        turned.append(bool(aligned <= 0.5 * best["metric_duration_s"]))
+    return (f"initial axis error {_g(initial)} deg; " + "; ".join(parts),
+            bool(initial >= 10.0 and len(turned) == 2 and all(turned)))
 
 
 def zhou_raw_jerky(frame):
@@ -155,13 +211,18 @@ STIFFNESS_CLAIMS: list[Claim] = [
           "eq. 10 optimum with every slider > 1.01 x with tensions only", zhou_redundancy_wider),
     Claim("zhou-sec3d-directional", f"{ZHOU}, Sec. III-D, eq. 9",
           "The major axis can be turned perpendicular to a given direction u", "|v^T u| = 0",
-          "every directional instance solved, axis error at most 0.1 deg", zhou_directional_point),
+          "every (point, u) pair of directional-map (a 3 x 3 grid of +/-60 mm about the centre, u every 15 deg) "
+          "reached: axis error at most 0.1 deg at kappa >= 1.01 in its best successful row",
+          zhou_directional_map, cause=unreachable_directions),
 ]
 
 PLANNING_CLAIMS: list[Claim] = [
     Claim("zhou-fig6-line-perpendicular", f"{ZHOU}, Sec. III-D, Fig. 6",
-          "Along a line of travel the ellipse is aligned perpendicular to the line", "qualitative",
-          "mean axis error at most 1 deg, raw and rate-limited", zhou_line_perpendicular),
+          "Along a line of travel the ellipse, not perpendicular at the start, gets aligned perpendicular to the line",
+          "qualitative",
+          "starting at least 10 deg off (line-directional's initial sliders), raw and rate-limited (from the initial "
+          "sliders) within 1 deg of perpendicular from half the line or earlier to its end",
+          zhou_line_perpendicular),
     Claim("zhou-fig7-raw-jerky", f"{ZHOU}, Sec. IV, Fig. 7",
           "Per-point optima give a jerky slider trajectory", "qualitative",
           "every raw row steps further than the rate limit allows (circle-360)", zhou_raw_jerky),

@@ -173,6 +173,18 @@ class CableRobot:
         kxx, kxy, kyy = stiffness_entries(d, ux, uy, f, self.spring_rates)
         return np.array([[kxx.sum(), kxy.sum()], [kxy.sum(), kyy.sum()]])
 
+    def held_stiffness(self, l: Any, x_e: Any) -> np.ndarray:
+        """K of eq. 6 (2, 2) with the end-effector held at ``x_e``, in equilibrium or not.
+
+        A slack spring (delta_i <= 0) carries no tension and adds no stiffness, so only the
+        taut cables count; where every cable is taut this is :meth:`stiffness`.
+        """
+        d, ux, uy, delta, f = self._cables(l, x_e)
+        taut = delta > 0
+        kxx, kxy, kyy = (float(np.sum(np.where(taut, e, 0.0)))
+                         for e in stiffness_entries(d, ux, uy, f, self.spring_rates))
+        return np.array([[kxx, kxy], [kxy, kyy]])
+
     def forward(self, l: Any, x_guess: Any, w: Any = (0.0, 0.0), tol: float = 1e-10,
                 max_iter: int = 50) -> np.ndarray:
         """Forward kinetostatics: the end-effector position where F(x_e) = 0 (eq. 1).

@@ -22,6 +22,10 @@ Formulations:
   v - a keeps it), so no step is left without a feasible point. Without it the
   360-point circle drives slider 6 towards 320 mm at 3.1 mm a step, and at point 163
   the acceleration window lies wholly beyond the limit.
+
+  With ``rate_limit_from_initial`` the initial sliders hold the path's first point (the
+  robot at rest there, as at the left of Fig. 6) and the first point too lies within
+  V_max dt of them, so the path itself must turn the initial ellipse (sequences only).
 - ``transcription``: one NLP over the whole path (kind ``ocp``): stage states (l_k, v_k),
   controls a_k, l_{k+1} = l_k + dt v_k, v_{k+1} = v_k + dt a_k, |v| <= V_max,
   |a| <= A_max, every point's equilibrium and extension limits as path constraints;
@@ -50,10 +54,12 @@ from ocsuite.problems.instances import Instance, file_schema, key_path, merged_i
 
 NAME = "slider_planning"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
-FORMULATION_VERSION = 2
+FORMULATION_VERSION = 3
 MOTION_KIND = "path"
 FORMULATIONS = ("raw", "rate-limited", "transcription")
 OBJECTIVES = {"max_stiffness": ("eq10", "max"), "directional": ("squared", "min")}
+# eq. 9 along a path: the major axis counts as perpendicular to the travel within this
+ALIGNED_DEG = 1.0
 
 _positive = {"type": "number", "exclusiveMinimum": 0}
 _pair = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}
@@ -89,6 +95,7 @@ INSTANCE_PROPERTIES = {
     "formulations": {"type": "array", "minItems": 1, "items": {"enum": list(FORMULATIONS)}},
     "limits": LIMITS_SCHEMA,
     "sequence_acceleration_limit": {"type": "boolean"},
+    "rate_limit_from_initial": {"type": "boolean"},
     "initial_sliders_mm": {"type": "array", "items": _pair, "minItems": 3, "maxItems": 3},
     "external_force_N": _pair,
     "extension_margin_mm": {"type": "number", "minimum": 0},
@@ -147,6 +154,8 @@ def expand(doc: dict, source: str) -> list[Instance]:
         if path["shape"] == "line" and np.allclose(path["start_mm"], path["end_mm"]):
             raise _fail(source, where + ["path"], "expected a line with distinct start_mm and end_mm")
         single.check_common(robot_cfg, inst, source, where)
+        if inst.get("rate_limit_from_initial") and "transcription" in inst.get("formulations", FORMULATIONS):
+            raise _fail(source, where + ["rate_limit_from_initial"], "only for the sequences: expected formulations without 'transcription'")
         points, _, _ = path_points(path, inst["point_count"])
         for k, point in enumerate(points):
             if not single.inside_triangle(robot_cfg, point):
@@ -161,6 +170,7 @@ def expand(doc: dict, source: str) -> list[Instance]:
             "formulations": list(inst.get("formulations", FORMULATIONS)),
             "limits": inst["limits"],
             "sequence_acceleration_limit": bool(inst.get("sequence_acceleration_limit", False)),
+            "rate_limit_from_initial": bool(inst.get("rate_limit_from_initial", False)),
             "initial_sliders_mm": inst["initial_sliders_mm"],
             "external_force_N": inst.get("external_force_N", [0.0, 0.0]),
             "extension_margin_mm": float(inst.get("extension_margin_mm", 1.0)),
@@ -288,14 +298,14 @@ def data(instance: Instance, formulation: str):
 
     def step(k: int, answers: list) -> NLPData:
         previous = answers[-1] if answers else x_start
-        if not limited or k == 0:
+        if not limited or (k == 0 and not d["rate_limit_from_initial"]):
             return NLPData(p=params[k], x0=previous)
         lower = np.maximum(lo, previous - step_limit)
         upper = np.minimum(hi, previous + step_limit)
         if use_accel:
             upper = np.minimum(upper, previous + braking_step(hi - previous, accel_limit))
             lower = np.maximum(lower, previous - braking_step(previous - lo, accel_limit))
-        if use_accel and k >= 2:
+        if use_accel and k >= 2:  # (k = 0 from the initial sliders: the step limit alone)
             predicted = 2.0 * previous - answers[-2]
             lower = np.maximum(lower, predicted - accel_limit)
             upper = np.minimum(upper, predicted + accel_limit)
@@ -364,7 +374,10 @@ def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
         axis_errors.append(m["axis_error_deg"])
         stiffness.append([K[0, 0], K[0, 1], K[1, 1]])
     dt = time_step(instance)
-    steps = np.abs(np.diff(l_path, axis=0))
+    # from the initial sliders when the path starts there (their step is rate-limited too)
+    from_initial = d["rate_limit_from_initial"] and formulation == "rate-limited"
+    moves = np.vstack([_initial_sliders(instance), l_path]) if from_initial else l_path
+    steps = np.abs(np.diff(moves, axis=0))
     step_limit = d["limits"]["max_velocity_mm_s"] * dt
     largest_step = float(steps.max()) if steps.size else 0.0
     step_violation = max(0.0, largest_step - step_limit)
@@ -380,9 +393,11 @@ def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
         "step_violation_mm": step_violation,
         "total_variation_mm": float(steps.sum()),
         "duration_s": dt * (len(l_path) - 1),
-        **_waypoint_derivatives(l_path, dt, d["limits"]),
+        **_waypoint_derivatives(moves, dt, d["limits"]),
         **waypoint_path_deviation(instance, l_path),
     }
+    if d["objective"] == "directional":
+        metrics.update(turning_metrics(instance, np.asarray(axis_errors), dt))
     limited = formulation != "raw"
     verified = failed == 0 and (not limited or step_violation <= tol["bounds_mm"])
     objective = metrics["mean_max_stiffness_index"] if d["objective"] == "max_stiffness" else metrics["mean_axis_error_deg"]
@@ -393,6 +408,24 @@ def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
         artifacts={"sliders": l_path, "times": dt * np.arange(len(l_path)), "stiffness": np.asarray(stiffness),
                    "points": points},
     )
+
+
+def _initial_sliders(instance: Instance) -> np.ndarray:
+    return np.asarray(instance.data["initial_sliders_mm"], dtype=float).reshape(1, 6)
+
+
+def turning_metrics(instance: Instance, axis_errors: np.ndarray, dt: float) -> dict:
+    """Eq. 9 along the path (u the direction of travel, Fig. 6): ``initial_axis_error_deg``,
+    the axis error of K (eq. 6) with the initial sliders at the first point, and
+    ``aligned_from_s``, the time from which every point's axis error is at most
+    ``ALIGNED_DEG`` to the path's end (NaN if the last point is off)."""
+    d = instance.data
+    points, tangents, _ = path_points(d["path"], d["point_count"])
+    K = robot_of(instance).held_stiffness(_initial_sliders(instance).reshape(3, 2), points[0])
+    off = np.flatnonzero(axis_errors > ALIGNED_DEG)
+    aligned_from = math.nan if len(off) and off[-1] == len(axis_errors) - 1 else (off[-1] + 1 if len(off) else 0) * dt
+    return {"initial_axis_error_deg": single.stiffness_metrics(K, tangents[0])["axis_error_deg"],
+            "aligned_from_s": float(aligned_from)}
 
 
 def motion(instance: Instance, formulation: str, x: np.ndarray) -> PathMotion:

@@ -11,7 +11,8 @@ while a criterion of the stiffness K (eq. 6) is optimised:
   monotone in the ratio, so it has the same minimisers).
 - ``directional``: min |v^T u| (eq. 9), v the major-axis eigenvector, u a given unit
   vector: the major axis turns perpendicular to u. Formulations ``eq9`` and
-  ``squared`` ((v^T u)^2, smooth away from isotropy).
+  ``squared`` ((v^T u)^2, smooth away from isotropy). ``directions_deg`` expands one
+  entry into a family over u (with ``grid_mm``, a reachability map of points x u).
 - ``max_stiffness``: max lambda1^2 lambda2^2 / (lambda1^2 + lambda2^2)
   = det^2 / (tr^2 - 2 det) (eq. 10). Formulation ``eq10``.
 
@@ -38,7 +39,7 @@ from ocsuite.problems.instances import Instance, file_schema, key_path, merged_i
 
 NAME = "stiffness_shaping"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
-FORMULATION_VERSION = 2
+FORMULATION_VERSION = 3
 MOTION_KIND = "point-to-point"
 OBJECTIVES = {
     # objective -> (formulations, sense of the paper's criterion)
@@ -96,6 +97,7 @@ INSTANCE_PROPERTIES = {
     "grid_mm": {"type": "object", "additionalProperties": False, "required": ["x", "y"],
                 "properties": {"x": _grid_axis, "y": _grid_axis}},
     "direction_deg": _number,
+    "directions_deg": _grid_axis,
     "initial_sliders_mm": {"type": "array", "items": _pair, "minItems": 3, "maxItems": 3},
     "external_force_N": _pair,
     "extension_margin_mm": {"type": "number", "minimum": 0},
@@ -160,16 +162,19 @@ def _fail(source: str, where: list, expected: str) -> InputError:
     return InputError(f"{source}: {key_path(where)}: {expected}")
 
 
+def _axis(spec: list, source: str, where: list) -> np.ndarray:
+    """``[start, stop, count]`` -> ``count`` evenly spaced values from start to stop."""
+    start, stop, count = spec
+    if count != int(count) or count < 1:
+        raise _fail(source, where, f"expected [start, stop, count] with a whole count >= 1, got count {count}")
+    if stop < start or (count > 1 and stop == start):
+        raise _fail(source, where, f"expected start < stop, got [{start}, {stop}] (reversed range)")
+    return np.linspace(start, stop, int(count))
+
+
 def _grid_points(grid: dict, source: str, where: list) -> list[tuple[float, float]]:
-    axes = []
-    for axis in ("x", "y"):
-        start, stop, count = grid[axis]
-        if count != int(count) or count < 1:
-            raise _fail(source, where + ["grid_mm", axis], f"expected [start, stop, count] with a whole count >= 1, got count {count}")
-        if stop < start or (count > 1 and stop == start):
-            raise _fail(source, where + ["grid_mm", axis], f"expected start < stop, got [{start}, {stop}] (reversed range)")
-        axes.append(np.linspace(start, stop, int(count)))
-    return [(float(x), float(y)) for y in axes[1] for x in axes[0]]
+    xs, ys = (_axis(grid[axis], source, where + ["grid_mm", axis]) for axis in ("x", "y"))
+    return [(float(x), float(y)) for y in ys for x in xs]
 
 
 def check_robot(doc: dict, source: str) -> tuple[float, float]:
@@ -209,8 +214,10 @@ def expand(doc: dict, source: str) -> list[Instance]:
         if ("point_mm" in inst) == ("grid_mm" in inst):
             raise _fail(source, where, "expected exactly one of 'point_mm' or 'grid_mm'")
         objective = inst["objective"]
-        if objective == "directional" and "direction_deg" not in inst:
-            raise _fail(source, where + ["direction_deg"], "required for the directional objective (eq. 9's u)")
+        if objective == "directional" and ("direction_deg" in inst) == ("directions_deg" in inst):
+            raise _fail(source, where + ["direction_deg"], "expected exactly one of 'direction_deg' or 'directions_deg' for the directional objective (eq. 9's u)")
+        if objective != "directional" and "directions_deg" in inst:
+            raise _fail(source, where + ["directions_deg"], "only for the directional objective (eq. 9's u)")
         allowed, _ = OBJECTIVES[objective]
         formulations = inst.get("formulations", list(allowed))
         for f in formulations:
@@ -222,7 +229,6 @@ def expand(doc: dict, source: str) -> list[Instance]:
             "objective": objective,
             "redundancy": inst["redundancy"],
             "formulations": list(formulations),
-            "direction_deg": float(inst.get("direction_deg", 0.0)),
             "initial_sliders_mm": inst["initial_sliders_mm"],
             "external_force_N": inst.get("external_force_N", [0.0, 0.0]),
             "extension_margin_mm": float(inst.get("extension_margin_mm", 1.0)),
@@ -231,14 +237,19 @@ def expand(doc: dict, source: str) -> list[Instance]:
             "description": inst.get("description", ""),
         }
         if "point_mm" in inst:
-            points = [(None, tuple(inst["point_mm"]))]
+            points = [([], tuple(inst["point_mm"]))]
         else:
-            points = [(f"x={x:g},y={y:g}", (x, y)) for x, y in _grid_points(inst["grid_mm"], source, where)]
+            points = [([f"x={x:g},y={y:g}"], (x, y)) for x, y in _grid_points(inst["grid_mm"], source, where)]
+        if "directions_deg" in inst:
+            directions = [([f"u={u:g}"], float(u)) for u in _axis(inst["directions_deg"], source, where + ["directions_deg"])]
+        else:
+            directions = [([], float(inst.get("direction_deg", 0.0)))]
         for suffix, (x, y) in points:
             if not inside_triangle(robot_cfg, (x, y)):
                 raise _fail(source, where, f"point ({x:g}, {y:g}) mm is outside the track triangle")
-            name = raw["name"] if suffix is None else f"{raw['name']}/{suffix}"
-            out.append(Instance(NAME, name, {**base, "point_mm": [float(x), float(y)]}, source))
+            for u_suffix, u in directions:
+                name = "/".join([raw["name"], ",".join(suffix + u_suffix)]) if suffix or u_suffix else raw["name"]
+                out.append(Instance(NAME, name, {**base, "point_mm": [float(x), float(y)], "direction_deg": u}, source))
     return out
 
 
@@ -415,15 +426,79 @@ def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
 
 
 def initial_metrics(instance: Instance) -> dict:
-    """kappa and eq. 10 of the initial configuration at its own equilibrium point."""
+    """The initial sliders l^0 (the NLP's starting point) at the asked point x_e.
+
+    ``kappa`` (eq. 8) and ``max_stiffness_index`` (eq. 10) of K (eq. 6) at (l^0, x_e), the
+    end-effector held there, slack springs counting for nothing (``slack_cables``);
+    ``net_force_N`` = |sum_i f_i u_i + w| (eq. 1) is the force that holding x_e takes,
+    about 0 where l^0 rests at x_e (the bundled l^0 rests about 0.05 mm from the centre).
+    """
     robot = robot_of(instance)
     l0 = np.asarray(instance.data["initial_sliders_mm"], dtype=float)
-    try:
-        x_rest = robot.forward(l0, instance.data["point_mm"], instance.data["external_force_N"])
-    except RuntimeError:
-        return {"kappa": math.nan, "max_stiffness_index": math.nan}
-    m = stiffness_metrics(robot.stiffness(l0, x_rest), _direction(instance))
-    return {"kappa": m["kappa"], "max_stiffness_index": m["max_stiffness_index"]}
+    point = np.asarray(instance.data["point_mm"], dtype=float)
+    K = robot.held_stiffness(l0, point)
+    m = stiffness_metrics(K, _direction(instance)) if np.linalg.eigvalsh(K)[0] > 0 else {}
+    return {
+        "kappa": m.get("kappa", math.nan),
+        "max_stiffness_index": m.get("max_stiffness_index", math.nan),
+        "net_force_N": float(np.linalg.norm(robot.net_force(l0, point, instance.data["external_force_N"]))),
+        "slack_cables": int(np.sum(robot.extensions(l0, point) <= 0)),
+    }
+
+
+def sampled_configurations(robot: CableRobot, point, w=(0.0, 0.0), margin: float = 1.0,
+                           step_mm: float = 10.0, tension_samples: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """Feasible configurations at x_e, sampled: (sliders (M, 3, 2), major-axis angles (M,), deg in [0, 180)).
+
+    Every idler l_i2 on a ``step_mm`` grid of the slider range fixes the cable directions
+    u_i; eq. 1 then leaves the tensions a line f = f_p + t n (n the null vector of
+    [u_1 u_2 u_3]), which eq. 7's limits (margin <= delta_i = f_i / k_i <= delta_max and,
+    by eqs. 3-4, l_i1 = l0_i + delta_i - l_i2 - d_i in the slider range) cut to an interval
+    of t, sampled at ``tension_samples`` points. Configurations whose K (eq. 6) has kappa
+    below ``MIN_DIRECTIONAL_KAPPA`` have no major axis and are left out. A model-only
+    picture of the axes eq. 9 can reach, independent of any solver and starting point.
+    """
+    lo, hi = robot.slider_range
+    grid = np.arange(lo, hi + 1e-9, step_mm)
+    l2 = np.stack(np.meshgrid(grid, grid, grid, indexing="ij"), -1).reshape(-1, 3)
+    offset = robot.vertices[None] + l2[:, :, None] * robot.side_directions[None] - np.asarray(point, float)
+    d = np.linalg.norm(offset, axis=2)
+    u = offset / d[..., None]
+
+    def cross(a, b):
+        return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+
+    n = np.stack([cross(u[:, 1], u[:, 2]), cross(u[:, 2], u[:, 0]), cross(u[:, 0], u[:, 1])], 1)
+    f_p = np.einsum("mij,j->mi", np.linalg.pinv(np.transpose(u, (0, 2, 1))), -np.asarray(w, float))
+    k = robot.spring_rates
+    low = np.maximum(margin, lo - robot.rest_lengths + l2 + d) * k
+    high = np.minimum(robot.max_extension, hi - robot.rest_lengths + l2 + d) * k
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a, b = (low - f_p) / n, (high - f_p) / n
+    t_min = np.max(np.where(n > 0, a, np.where(n < 0, b, -np.inf)), axis=1)
+    t_max = np.min(np.where(n > 0, b, np.where(n < 0, a, np.inf)), axis=1)
+    ok = (np.all((n != 0) | ((f_p >= low) & (f_p <= high)), axis=1)
+          & np.isfinite(t_min) & np.isfinite(t_max) & (t_min <= t_max))
+    l2, d, u, n, f_p, t_min, t_max = l2[ok], d[ok], u[ok], n[ok], f_p[ok], t_min[ok], t_max[ok]
+    sliders, angles = [], []
+    for s in np.linspace(0.0, 1.0, tension_samples):
+        f = f_p + (t_min + s * (t_max - t_min))[:, None] * n
+        kxx, kxy, kyy = (e.sum(1) for e in stiffness_entries(d, u[..., 0], u[..., 1], f, k))
+        mean, radius = eigen_split(kxx, kxy, kyy, np.sqrt)
+        keep = (mean - radius > 0) & (mean + radius >= MIN_DIRECTIONAL_KAPPA * (mean - radius))
+        l1 = robot.rest_lengths + f / k - l2 - d
+        sliders.append(np.stack([l1, l2], axis=2)[keep])
+        angles.append((0.5 * np.degrees(np.arctan2(2.0 * kxy, kxx - kyy)) % 180.0)[keep])
+    return np.concatenate(sliders), np.concatenate(angles)
+
+
+def sampled_axis_error(angles: np.ndarray, direction_deg: float) -> float:
+    """The smallest eq. 9 axis error (deg) among sampled major axes: the distance from
+    u + 90 deg to the nearest of ``angles`` (180 deg periodic); 90 where there are none."""
+    if not len(angles):
+        return 90.0
+    gap = np.abs((np.asarray(angles) - (direction_deg + 90.0)) % 180.0)
+    return float(np.min(np.minimum(gap, 180.0 - gap)))
 
 
 # -- transition motion --------------------------------------------------------------------
@@ -476,7 +551,7 @@ class StiffnessShaping(Problem):
     formulation_version = FORMULATION_VERSION
     motion_kind = MOTION_KIND
     schema = SCHEMA
-    instance_files = ("stiffness_shaping.toml",)
+    instance_files = ("stiffness_shaping.toml", "directional_map.toml")
     smoke_instance = "centre-max-stiffness-full"
     package_dir = Path(__file__).resolve().parent
     paper = "Zhou, Jun and Krovi, Sections II-III"
@@ -500,6 +575,13 @@ class StiffnessShaping(Problem):
         from ocsuite.problems.cable_robot.claims import STIFFNESS_CLAIMS
 
         return STIFFNESS_CLAIMS
+
+    def report_blocks(self, frame):
+        from ocsuite.benchmarks.document import Heading
+        from ocsuite.problems.cable_robot.report import directional_map_table
+
+        table = directional_map_table(frame)
+        return [Heading(3, "Directional stiffness: reachability map (eq. 9)"), *table] if table else []
 
 
 PROBLEM = StiffnessShaping()
