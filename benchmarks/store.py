@@ -6,7 +6,10 @@ gets one line per finished case, flushed as soon as the case ends, so
 a run killed at any moment keeps every finished case; ``results.parquet`` and
 ``results.csv`` are rewritten atomically from it (at most once a second while the
 run goes, and at the end). ``cases.json`` holds the planned matrix so that
-``--resume`` runs exactly the missing cases, and ``run.json`` the environment.
+``--resume`` runs exactly the missing cases, and ``run.json`` the environment. One
+process at a time writes a run directory (:mod:`benchmarks.lock`). ``--resume`` moves
+every line of ``rows.jsonl`` that is not a row of a planned case (a line cut off by a
+kill, a second row of one case) to ``rows.quarantine.jsonl`` and keeps every other row.
 """
 
 from __future__ import annotations
@@ -23,10 +26,15 @@ import hashlib
 
 import numpy as np
 
+from ocsuite.benchmarks.lock import check_free, hold, release
 from ocsuite.benchmarks.records import CORE_COLUMNS, EXTRA_COLUMNS, SCHEMA_VERSION, Case, Row, Source
 from ocsuite.problems import get_problem, problem_names
 from ocsuite.problems.errors import InputError
 from ocsuite.problems.instances import Instance, bundled_files, load_instance_file
+from ocsuite.solvers.base import STATUSES
+
+# the fields of a row that must agree with its case
+IDENTITY = ("problem", "instance", "formulation", "backend", "settings", "smoother", "repeat")
 
 
 def _json_default(value):
@@ -96,25 +104,32 @@ class RunStore:
     def __init__(self, directory: Path):
         self.dir = Path(directory)
         self.rows_path = self.dir / "rows.jsonl"
+        self.quarantine_path = self.dir / "rows.quarantine.jsonl"
+        self.warnings: list[str] = []
         self._fh = None
         self._last_snapshot = 0.0
         self._rows: list[dict] = []
 
     # -- creation and reopening ---------------------------------------------------------
     @staticmethod
-    def check_new(directory: Path) -> None:
-        """Refuse a run directory that cannot be created or already holds a run."""
+    def check_new(directory: Path, name: str = "--out") -> None:
+        """Refuse a run directory that cannot be created, is being written or already holds a
+        run (``name`` is the argument that gave it)."""
         directory = Path(directory)
         if any(p.exists() and not p.is_dir() for p in (directory, *directory.parents)):
-            raise InputError(f"--out: {directory} is (inside) a file; expected a directory")
+            raise InputError(f"{name}: {directory} is (inside) a file; expected a directory")
+        check_free(directory)
         if (directory / "cases.json").exists():
-            raise InputError(f"--out: {directory} already holds a run (use --resume {directory} to finish it)")
+            hint = f"use --resume {directory} to finish it" if name == "--out" else "expected a new directory"
+            raise InputError(f"{name}: {directory} already holds a run ({hint})")
 
     @classmethod
-    def create(cls, directory: Path, cases: list[Case], sources: dict[str, Source], run_info: dict) -> "RunStore":
+    def create(cls, directory: Path, cases: list[Case], sources: dict[str, Source], run_info: dict,
+               name: str = "--out") -> "RunStore":
         directory = Path(directory)
-        cls.check_new(directory)
-        directory.mkdir(parents=True, exist_ok=True)
+        cls.check_new(directory, name)
+        hold(directory)
+        cls.check_new(directory, name)  # again under the lock: another writer may have just finished
         store = cls(directory)
         # one case a line: the nightly matrix is thousands of cases
         head = {"schema_version": SCHEMA_VERSION,
@@ -129,14 +144,28 @@ class RunStore:
         return store
 
     @classmethod
-    def open(cls, directory: Path) -> "RunStore":
+    def open(cls, directory: Path, name: str = "--resume", repair: bool = True) -> "RunStore":
+        """Reopen a run directory (``name`` is the argument that gave it). With ``repair``,
+        this process becomes its writer and the bad lines of rows.jsonl are moved to the
+        quarantine file; without, it is only read, and bad lines are left out."""
         directory = Path(directory)
         if not (directory / "cases.json").is_file() or not (directory / "run.json").is_file():
-            raise InputError(f"--resume: {directory} is not a run directory (no cases.json and run.json)")
+            raise InputError(f"{name}: {directory} is not a run directory (no cases.json and run.json)")
         store = cls(directory)
-        store.cases()
+        cases = store.cases()
         store.run_info()
-        store._rows = store._read_rows(truncate=True)
+        if repair:
+            hold(directory)
+        else:
+            check_free(directory)
+        lines = store._lines(cases)
+        store._rows = [row for _, row in lines if row is not None]
+        bad = [line for line, row in lines if row is None]
+        if bad and repair:
+            store._quarantine(lines)
+            store.warnings.append(f"{store.rows_path}: moved {len(bad)} bad line{'s' if len(bad) != 1 else ''} "
+                                  f"(not a row of a planned case, cut off, or a second row of one case) to "
+                                  f"{store.quarantine_path}; every other row is kept")
         return store
 
     def _json(self, name: str, kind: type):
@@ -192,26 +221,35 @@ class RunStore:
         self.update_run_info(cases_planned=len(planned), cases_done=len(done), complete=complete)
         return complete
 
-    def _read_rows(self, truncate: bool = False) -> list[dict]:
+    def _lines(self, cases: list[Case] | None) -> list[tuple[bytes, dict | None]]:
+        """Each line of rows.jsonl with its row, or None for a bad line: not a whole line of
+        JSON, not a row (of a planned case, when ``cases`` is given), or a repeat of a case."""
         if not self.rows_path.exists():
             return []
-        data = self.rows_path.read_bytes()
-        rows, good = [], 0
-        for line in data.splitlines(keepends=True):
-            if not line.endswith(b"\n"):
-                break  # a line cut off by a kill
-            try:
-                row = json.loads(line)
-            except (json.JSONDecodeError, UnicodeDecodeError):
-                break
-            if not isinstance(row, dict) or "case_id" not in row:
-                raise InputError(f"{self.rows_path}: line {len(rows) + 1}: expected a result row (a JSON object with a case_id)")
-            rows.append(row)
-            good += len(line)
-        if truncate and good < len(data):
-            with self.rows_path.open("r+b") as fh:
-                fh.truncate(good)
-        return rows
+        planned = None if cases is None else {c.case_id: c for c in cases}
+        lines, seen = [], set()
+        for line in self.rows_path.read_bytes().splitlines(keepends=True):
+            row = _row(line, planned)
+            if row is not None and row["case_id"] in seen:
+                row = None  # a second row of one case
+            elif row is not None:
+                seen.add(row["case_id"])
+            lines.append((line, row))
+        return lines
+
+    def _quarantine(self, lines: list[tuple[bytes, dict | None]]) -> None:
+        """Append the bad lines to the quarantine file, then rewrite rows.jsonl without them
+        (in that order: a kill in between leaves a line in both, never in neither)."""
+        with self.quarantine_path.open("ab") as fh:
+            fh.write(b"".join(line if line.endswith(b"\n") else line + b"\n" for line, row in lines if row is None))
+            fh.flush()
+            os.fsync(fh.fileno())
+        tmp = self.rows_path.with_suffix(".jsonl.tmp")
+        with tmp.open("wb") as fh:
+            fh.write(b"".join(line for line, row in lines if row is not None))
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, self.rows_path)
 
     # -- writing -----------------------------------------------------------------------------
     def done_case_ids(self) -> set[str]:
@@ -259,6 +297,10 @@ class RunStore:
             self._fh = None
         self.snapshot()
 
+    def release(self) -> None:
+        """Let another process write the run directory (this one otherwise holds it until it exits)."""
+        release(self.dir)
+
 
 def load_results(directory: Path) -> tuple[pd.DataFrame, dict]:
     """Rows of a run and its run.json. The rows come from rows.jsonl, the complete record;
@@ -273,7 +315,8 @@ def load_results(directory: Path) -> tuple[pd.DataFrame, dict]:
                          f"schema version {SCHEMA_VERSION} only (run the suite again)")
     if not store.rows_path.exists() and (directory / "results.parquet").is_file():
         return pd.read_parquet(directory / "results.parquet"), store.run_info()
-    rows = store._read_rows()
+    cases = store.cases() if (directory / "cases.json").is_file() else None
+    rows = [row for _, row in store._lines(cases) if row is not None]
     if not rows:
         raise InputError(f"{directory}: the run has no finished case yet")
     return rows_to_frame(rows), store.run_info()
@@ -287,11 +330,8 @@ def merge_runs(out: Path, shards: list[Path], allow_incomplete: bool = False) ->
     and says whether the merge is complete (every slice of the matrix, every case run)."""
     import shutil
 
-    stores = []
-    for path in shards:
-        if not (Path(path) / "cases.json").is_file() or not (Path(path) / "run.json").is_file():
-            raise InputError(f"SHARD_DIR: {path} is not a run directory (no cases.json and run.json)")
-        stores.append(RunStore.open(Path(path)))
+    RunStore.check_new(out, "OUT")
+    stores = [RunStore.open(path, "SHARD_DIR", repair=False) for path in shards]
     infos = [s.run_info() for s in stores]
     hashes = {info.get("suite_hash") for info in infos}
     if len(hashes) != 1:
@@ -318,7 +358,7 @@ def merge_runs(out: Path, shards: list[Path], allow_incomplete: bool = False) ->
     whole = count.isdigit() and slices == {f"{k}/{count}" for k in range(1, int(count) + 1)}
     info.update(shard=None if whole else "merged", history=bool(whole and all(i.get("history") for i in infos)))
     info["merged_from"] = [{"run_id": i.get("run_id"), "shard": i.get("shard"), "command": i.get("command")} for i in infos]
-    merged = RunStore.create(Path(out), cases, sources, info)
+    merged = RunStore.create(Path(out), cases, sources, info, name="OUT")
     for path, store in zip(shards, stores):
         if (store.dir / "artifacts").is_dir():
             shutil.copytree(store.dir / "artifacts", merged.dir / "artifacts", dirs_exist_ok=True)
@@ -328,3 +368,21 @@ def merge_runs(out: Path, shards: list[Path], allow_incomplete: bool = False) ->
     if not merged.record_completeness() or not whole:
         merged.update_run_info(complete=False, history=False)
     return merged
+
+
+def _row(line: bytes, planned: dict[str, Case] | None) -> dict | None:
+    """The row on one line of rows.jsonl, or None where it is not one (of a planned case)."""
+    if not line.endswith(b"\n"):
+        return None  # cut off by a kill
+    try:
+        row = json.loads(line)
+    except ValueError:  # not JSON, or not UTF-8
+        return None
+    if not isinstance(row, dict) or not isinstance(row.get("case_id"), str) or row.get("status") not in STATUSES:
+        return None
+    if planned is None:
+        return row
+    case = planned.get(row["case_id"])
+    if case is None or any(key in row and row[key] != getattr(case, key) for key in IDENTITY):
+        return None
+    return row

@@ -95,7 +95,7 @@ def test_store_drops_a_line_cut_off_by_a_kill(tmp_path):
 
 
 def test_existing_run_directory_is_not_overwritten(tmp_path):
-    RunStore.create(tmp_path / "run", [_case("a")], {}, {"run_id": "x"})
+    RunStore.create(tmp_path / "run", [_case("a")], {}, {"run_id": "x"}).release()  # as a finished run
     proc = run_cli("run", "--instance", "centre-max-stiffness-full", "--backend", "casadi-ipopt",
                    "--out", str(tmp_path / "run"))
     assert proc.returncode == 2 and "already holds a run" in proc.stderr
