@@ -88,7 +88,7 @@ def main() -> None:
         store.close()
         rows = store._rows
     success = {b: np.mean([r.get("metric_in_dead_zone", False) for r in rows if r["backend"] == b]) for b in CONTROLLERS}
-    print(f"Monte Carlo: {len(mc)} draws x {len(CONTROLLERS)} controllers of 0.3 s runs on {args.jobs} workers: "
+    print(f"Monte Carlo: {len(mc)} draws x {len(CONTROLLERS)} controllers of 0.3 s runs on {args.jobs} worker{'' if args.jobs == 1 else 's'}: "
           f"{wall:.1f} s wall ({wall / len(plan) * 1e3:.1f} ms per case); statuses {stats.statuses}; "
           + ", ".join(f"{b} in the dead zone {100 * s:.0f}%" for b, s in success.items()))
 

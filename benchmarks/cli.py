@@ -11,6 +11,7 @@ import argparse
 import contextlib
 import datetime as _dt
 import os
+import shlex
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -128,7 +129,7 @@ def _progress_bar(total: int):
 
 def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     from ocsuite.benchmarks.report import write_report
-    from ocsuite.benchmarks.runner import configure_log
+    from ocsuite.benchmarks.runner import Interrupted, configure_log, deferred_signals, interruptible, log
 
     if args.jobs < 1:
         raise InputError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
@@ -140,24 +141,53 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         raise InputError("--scheduler: expected an address with --executor dask, and only with it")
 
     pending = _resume_plan(args, argv) if args.resume else _new_plan(args, argv)
-    with _executor(args) as (workers, execute):
-        store, cases = pending(workers)
-        instances = store.instances()
-        handler = configure_log(store.dir)
-        bar, update = _progress_bar(len(cases))
-        try:
-            stats = execute(cases, store, instances, store.run_info().get("plugins", []), update)
-        finally:
-            store.close()
-            store.record_completeness()
-            if bar is not None:
-                bar.close()
-            handler.close()
-    _append_history_when_complete(store)
-    report = write_report(store.dir)
+    store = None
+    try:
+        with interruptible():
+            with _executor(args) as (workers, execute):
+                store, cases = pending(workers)
+                instances = store.instances()
+                handler = configure_log(store.dir)
+                for warning in store.warnings:
+                    log.warning(warning)
+                    print(f"ocsuite: warning: {warning}", file=sys.stderr)
+                bar, update = _progress_bar(len(cases))
+                try:
+                    stats = execute(cases, store, instances, store.run_info().get("plugins", []), update)
+                finally:
+                    with deferred_signals():
+                        store.close()
+                        store.record_completeness()
+                        if bar is not None:
+                            bar.close()
+                        handler.close()
+            _append_history_when_complete(store)
+            report = write_report(store.dir)
+    except Interrupted as stop:
+        return _interrupted(args, store, stop.signum)
     counts = ", ".join(f"{k} {v}" for k, v in sorted(stats.statuses.items())) or "nothing left to run"
-    print(f"{store.dir}: {stats.cases} cases ({counts}); report {report}")
+    print(f"{store.dir}: {_count(stats.cases, 'case')} ({counts}); report {report}")
     return 0
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
+def _interrupted(args: argparse.Namespace, store, signum: int) -> int:
+    """Say how far an interrupted run got and how to finish it; exit status 128 + the signal."""
+    if store is None:
+        print("ocsuite: interrupted before the run started", file=sys.stderr)
+        return 128 + signum
+    store.record_completeness()
+    info = store.run_info()
+    command = ["ocsuite", "run", "--resume", str(store.dir)]
+    command += ["--executor", args.executor] if args.executor != "local" else []
+    command += ["--scheduler", args.scheduler] if args.scheduler else []
+    command += ["--jobs", str(args.jobs)] if args.jobs != 1 else []
+    print(f"ocsuite: interrupted after {info['cases_done']} of {_count(info['cases_planned'], 'case')}; "
+          f"finish with: {shlex.join(command)}", file=sys.stderr)
+    return 128 + signum
 
 
 def _append_history_when_complete(store) -> None:
@@ -295,8 +325,8 @@ def cmd_merge(args: argparse.Namespace) -> int:
     report = write_report(store.dir)
     info = store.run_info()
     state = "complete" if info["complete"] else "incomplete"
-    print(f"{store.dir}: {info['cases_done']} of {info['cases_planned']} cases from {len(args.shards)} shards "
-          f"({state}); report {report}")
+    print(f"{store.dir}: {info['cases_done']} of {_count(info['cases_planned'], 'case')} from "
+          f"{_count(len(args.shards), 'shard')} ({state}); report {report}")
     return 0
 
 

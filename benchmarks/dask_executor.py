@@ -13,7 +13,8 @@ cluster is configured so that a task is never retried on another worker
 (``allowed-failures`` 0), and each worker has one case at a time (see :func:`run_dask`),
 so a death costs one row. A remote scheduler
 keeps its own settings: with Dask's default of 3 retries, a case that kills its
-worker is tried on 4 workers before its row says ``crashed``.
+worker is tried on 4 workers before its row says ``crashed``. The local cluster's
+workers ignore SIGINT, which a Ctrl-C sends them too: the run stops the cluster itself.
 """
 
 from __future__ import annotations
@@ -22,10 +23,13 @@ import asyncio
 import contextlib
 import logging
 import os
+import signal
 import threading
 import time
 from pathlib import Path
 from typing import Callable
+
+from distributed.diagnostics.plugin import WorkerPlugin
 
 from ocsuite.benchmarks.records import Case, Row
 from ocsuite.benchmarks.runner import CaseQueue, RunStats, c_output_to
@@ -76,6 +80,15 @@ def run_case_task(case: Case, instance: Instance, plugins: list[str], output_pat
         watchdog.cancel()
 
 
+class _IgnoreSigint(WorkerPlugin):
+    """A worker plugin (run in the worker's main thread): SIGINT is the run's alone."""
+
+    name = "ocsuite-ignore-sigint"
+
+    def setup(self, worker) -> None:  # noqa: ARG002 (the plugin interface)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 @contextlib.contextmanager
 def connect(scheduler: str | None, jobs: int):
     """A client of the cluster at ``scheduler``, or of a new local cluster of ``jobs`` workers."""
@@ -91,6 +104,7 @@ def connect(scheduler: str | None, jobs: int):
     with dask.config.set(LOCAL_CLUSTER_CONFIG):
         with LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
                           silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+            client.register_plugin(_IgnoreSigint())
             yield client
 
 

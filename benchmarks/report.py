@@ -121,7 +121,7 @@ def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFr
               Text(f"{len(frame)} rows; commit {info.get('git_commit') or 'unknown'}"
                    f"{' (dirty)' if info.get('git_dirty') else ''}; {info.get('cpu_model', '?')}, "
                    f"{info.get('cores', '?')} cores; executor {info.get('executor', '?')} with "
-                   f"{info.get('workers', '?')} workers."),
+                   f"{info.get('workers', '?')} worker{'' if info.get('workers') == 1 else 's'}."),
               Text("Success = status optimal or feasible and verified by the problem's own model. "
                    "Times are the solve alone (build apart), medians over rows.")]
     for problem, group in frame.groupby("problem", sort=True):

@@ -5,6 +5,10 @@ A worker that does not answer within the case's ``timeout_s`` is killed and repl
 ``crashed`` row; the run goes on either way. Cases that share a built solver are
 one solver group (:func:`benchmarks.worker.group_key`): a group runs on one worker in
 plan order, so build and warm-up happen once per group.
+
+SIGINT and SIGTERM are the run's alone (:func:`interruptible`): workers ignore them, so
+that a Ctrl-C, which the terminal sends to every process of the group, does not turn
+the cases in flight into ``crashed`` rows; the run stops its workers itself.
 """
 
 from __future__ import annotations
@@ -13,13 +17,14 @@ import contextlib
 import logging
 import multiprocessing as mp
 import os
+import signal
 import sys
 import time
 from collections import OrderedDict, deque
 from dataclasses import dataclass, field
 from multiprocessing.connection import wait
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
 from ocsuite.benchmarks.store import Instances, RunStore
 from ocsuite.benchmarks.records import Case, Row
@@ -55,6 +60,8 @@ def c_output_to(path: str):
 
 
 def _worker_main(conn, plugins: list[str], output_path: str | None) -> None:
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, signal.SIG_IGN)
     if output_path:
         redirect_c_output(output_path)
     from ocsuite import solvers
@@ -105,6 +112,58 @@ class _Worker:
         self.conn.close()
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class Interrupted(Exception):
+    """SIGINT or SIGTERM ended the run."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class _Signals:
+    deferring = False            # within deferred_signals()
+    deferred: int | None = None  # the signal that came meanwhile
+
+
+@contextlib.contextmanager
+def interruptible() -> Iterator[None]:
+    """Within: SIGINT and SIGTERM raise :class:`Interrupted` in the main thread, though never
+    while a row is being stored (:func:`deferred_signals`). A second signal ends the
+    process at once; that loses no finished row either, as each is flushed when stored."""
+    def handle(signum, _frame):
+        for other in STOP_SIGNALS:
+            signal.signal(other, signal.SIG_DFL)
+        if _Signals.deferring:
+            _Signals.deferred = signum
+        else:
+            raise Interrupted(signum)
+
+    previous = {signum: signal.signal(signum, handle) for signum in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        _Signals.deferred = None
+
+
+@contextlib.contextmanager
+def deferred_signals() -> Iterator[None]:
+    """Within :func:`interruptible`: a signal that comes during the block interrupts the run
+    once the block is done (storing a row, closing the run)."""
+    _Signals.deferring = True
+    try:
+        yield
+    finally:
+        _Signals.deferring = False
+    if _Signals.deferred is not None:
+        signum, _Signals.deferred = _Signals.deferred, None
+        raise Interrupted(signum)
+
+
 @dataclass
 class RunStats:
     cases: int = 0
@@ -113,12 +172,13 @@ class RunStats:
 
     def record(self, row: Row, store: RunStore, progress: Callable[[Row], None] | None) -> None:
         """Store a finished case's row, count it, log it and report it to the progress bar."""
-        store.append(row)
-        self.cases += 1
-        self.statuses[row.status] = self.statuses.get(row.status, 0) + 1
-        log.info("%s: %s (solve %.3g s)", row.case_id, row.status, row.solve_time_s)
-        if progress:
-            progress(row)
+        with deferred_signals():
+            store.append(row)
+            self.cases += 1
+            self.statuses[row.status] = self.statuses.get(row.status, 0) + 1
+            log.info("%s: %s (solve %.3g s)", row.case_id, row.status, row.solve_time_s)
+            if progress:
+                progress(row)
 
 
 class CaseQueue:
