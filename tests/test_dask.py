@@ -1,11 +1,13 @@
 """The Dask executors: the same rows as the local one, dead workers cost one row each."""
 
 import json
+import signal
 
 import pandas as pd
 import pytest
 
 from tests.conftest import BUNDLED, REPO, run_cli
+from tests.test_run_directory import SLOW, interrupt, start
 
 # a slice of the nightly matrix that runs in seconds: a few instances of three problems
 NIGHTLY_SLICE = ["--suite", "nightly", "--problem", "inverse_accommodation,stiffness_shaping,impulse_scheduling",
@@ -81,3 +83,10 @@ def test_scheduler_address_is_checked_before_anything_is_written(tmp_path):
     proc = run_cli("run", "--executor", "dask", "--scheduler", "tcp://127.0.0.1:9", "--out", str(out), timeout=120)
     assert proc.returncode == 2 and proc.stderr.strip().startswith("ocsuite: error: --scheduler: cannot reach")
     assert not out.exists()
+
+
+def test_an_interrupted_local_cluster_run_keeps_its_rows_and_says_how_to_finish(tmp_path):
+    """A Ctrl-C reaches the cluster's workers too: they ignore it, and no case in flight becomes a row."""
+    out = tmp_path / "run"
+    executor = ["--executor", "dask-local", "--jobs", "2"]
+    interrupt(start(*SLOW, *executor, "--out", str(out)), out, 2, signal.SIGINT, 130, executor)
