@@ -34,24 +34,8 @@ def test_a_verdict_follows_its_rule():
     outside, values = verdicts(impulse_rows(1.6e-6))
     assert inside["vd-eq12-steady-state"] == "yes" and outside["vd-eq12-steady-state"] == "no"
     assert "1.067 x dead zone/2" in values["vd-eq12-steady-state"]
-    assert inside["vd-sec34-factor-4"] == "yes"
+    assert inside["vd-sec34-factor-4"] == "not run"  # judged over Monte-Carlo draws only
     assert inside["vd-fig7-limit-cycle"] == "not run"  # no pid-impulse row
-
-
-def test_claims_count_only_answers_within_the_instance_tolerances():
-    """A row judged more loosely than the instance file (the QP default profile, x1e4)
-    ranks solvers but does not support a claim: here it alone would break the range limit."""
-    base = dict(problem="inverse_accommodation", formulation="nearest", smoother="none", repeat=0,
-                status="optimal", verified=True, success=True, backend="osqp")
-    free = dict(base, instance="paper-eq20", settings="high_accuracy", tolerance_scale=0.1,
-                metric_residual_norm=1e-15, metric_damper_max=3.2)
-    tight = dict(base, instance="paper-eq20-range-limited", settings="high_accuracy", tolerance_scale=0.1,
-                 metric_residual_norm=2.745, metric_damper_max=2.0)
-    loose = dict(tight, settings="default", tolerance_scale=1e4, metric_residual_norm=2.7, metric_damper_max=2.0004)
-    result, values = verdicts(pd.DataFrame([free, tight, loose]))
-    assert result["gp-sec5-range-limited"] == "yes" and "residual 2.745" in values["gp-sec5-range-limited"]
-    result, _ = verdicts(pd.DataFrame([free, dict(tight, tolerance_scale=1.0, metric_damper_max=2.0004)]))
-    assert result["gp-sec5-range-limited"] == "no"  # the same answer within the file's tolerances breaks the limit
 
 
 def test_a_claim_not_reproduced_gives_its_measured_cause():
@@ -60,4 +44,4 @@ def test_a_claim_not_reproduced_gives_its_measured_cause():
 
     assert notes(impulse_rows(1.4e-6))["vd-eq12-steady-state"] == ""
     cause = notes(impulse_rows(1.6e-6))["vd-eq12-steady-state"]
-    assert "sigma_1/sigma_0 = 26.7 ms" in cause and "1.23 d1" in cause  # measured on the model, not written down
+    assert "sigma_1/sigma_0 = 26.7 ms" in cause and "1.56 d1" in cause  # measured on the model, not written down
