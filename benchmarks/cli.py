@@ -15,7 +15,8 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from ocsuite.problems.errors import InputError
+from ocsuite.problems.errors import InputError, one_line
+from ocsuite.problems.instances import LIMITED, Limits, using_limits
 
 DEFAULT_RESULTS = Path("results") / "runs"
 EXECUTORS = ("local", "dask", "dask-local")
@@ -24,7 +25,7 @@ MAX_TIMEOUT_S = 86400.0
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, exit 2, whichever subcommand
-        self.exit(2, f"ocsuite: error: {message}\n")
+        self.exit(2, f"ocsuite: error: {one_line(message)}\n")
 
 
 def _names(values: list[str] | None) -> list[str]:
@@ -60,6 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--shard", metavar="K/N", help="run only the K-th of N slices of the case matrix (whole solver groups, balanced)")
     run.add_argument("--shard-costs", type=Path, metavar="RUN_DIR",
                      help="balance the --shard slices by the case times of this earlier run (default: case counts)")
+    defaults = Limits()
+    for kind, (what, option) in LIMITED.items():
+        run.add_argument(option, type=int, metavar="N", help=f"refuse more than N {what} (default {getattr(defaults, kind)})")
 
     merge = sub.add_parser("merge", help="join the run directories of shards into one run directory")
     merge.add_argument("out", type=Path, help="the merged run directory (must not exist)")
@@ -331,6 +335,18 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_limits(args: argparse.Namespace) -> Limits:
+    """The limits of ``ocsuite run``: the defaults, raised or lowered by ``--max-*``."""
+    given = {}
+    for kind, (_, option) in LIMITED.items():
+        value = getattr(args, option[2:].replace("-", "_"))
+        if value is not None and value < 1:
+            raise InputError(f"{option}: expected a whole number >= 1, got {value}")
+        if value is not None:
+            given[kind] = value
+    return replace(Limits(), **given)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -339,14 +355,20 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "list":
             return cmd_list()
         if args.command == "run":
-            return cmd_run(args, argv)
+            with using_limits(_run_limits(args)):
+                return cmd_run(args, argv)
         if args.command == "compare":
             return cmd_compare(args)
         if args.command == "merge":
             return cmd_merge(args)
         return cmd_report(args)
     except InputError as err:
-        print(f"ocsuite: error: {err}", file=sys.stderr)
+        print(f"ocsuite: error: {one_line(str(err))}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        if err.filename is None:  # not a file that could not be read or written: a bug, with its traceback
+            raise
+        print(f"ocsuite: error: {one_line(str(err.filename))}: cannot be read or written ({err.strerror})", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader (``| head``) went away: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

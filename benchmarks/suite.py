@@ -20,8 +20,8 @@ from ocsuite import solvers
 from ocsuite.benchmarks.records import Case, Source
 from ocsuite.problems import get_problem
 from ocsuite.problems.errors import InputError
-from ocsuite.problems.instances import (Instance, bundled_file, bundled_files, load_instance_file, read_toml,
-                                validate)
+from ocsuite.problems.instances import (Instance, bundled_file, bundled_files, current_limits, limit_error,
+                                        load_instance_file, read_toml, validate)
 from ocsuite.solvers.base import SETTINGS
 
 SUITE_DIR = Path(__file__).resolve().parent
@@ -135,7 +135,8 @@ def _seed(base: int, cid: str) -> int:
 
 
 def expand_entry(instances: list[Instance], entry: dict, sel: Selection,
-                 suite: str, repeats: int, timeout_s: float, seed: int, where: str) -> list[Case]:
+                 suite: str, repeats: int, timeout_s: float, seed: int, where: str, planned: int = 0) -> list[Case]:
+    """The cases of one entry; ``planned`` cases before it count towards the limit of cases per run."""
     all_backends = sorted(solvers.backends())
     all_smoothers = sorted(solvers.smoother_registry())
     backend_names = entry.get("backends", all_backends)
@@ -169,14 +170,15 @@ def expand_entry(instances: list[Instance], entry: dict, sel: Selection,
             if wanted and formulation not in wanted:
                 continue
             kinds = problem.formulation_kinds(formulation)
+            backends = [b for b in backend_names if kinds & set(solvers.get_backend(b).kinds)]
+            smoothers = [s for s in smoother_names if problem.motion_kind in solvers.get_smoother(s).kinds]
+            total = planned + len(cases) + len(backends) * len(settings) * len(smoothers) * repeats
+            if total > current_limits().cases:
+                raise limit_error(where, total, "cases", at_least=True)
             version = formulation_version(inst, formulation)
-            for backend in backend_names:
-                if not kinds & set(solvers.get_backend(backend).kinds):
-                    continue
+            for backend in backends:
                 for setting in settings:
-                    for smoother in smoother_names:
-                        if problem.motion_kind not in solvers.get_smoother(smoother).kinds:
-                            continue
+                    for smoother in smoothers:
                         for repeat in range(repeats):
                             cid = case_id(inst.problem, inst.name, formulation, backend, setting, smoother, repeat)
                             cases.append(Case(
@@ -247,7 +249,7 @@ def plan_suite(suite_ref: str, sel: Selection) -> Plan:
             name = instances[0].source
             sources[name] = Source.of(name, problem_path, bundled=name in bundled_files())
         cases += expand_entry(instances, entry, sel, doc["name"], repeats,
-                              timeout_s, doc.get("seed", 0), where)
+                              timeout_s, doc.get("seed", 0), where, planned=len(cases))
     cases = _unique(cases, path)
     used = {c.source for c in cases}
     return Plan(doc["name"], cases, files, {k: v for k, v in sources.items() if k in used},
@@ -268,7 +270,7 @@ def plan_problem_files(paths: list[str], sel: Selection) -> Plan:
             name = instances[0].source
             sources[name] = Source.of(name, path, bundled=name in bundled_files())
         cases += expand_entry(instances, {}, sel, "problem-file", sel.repeats or 1,
-                              sel.timeout_s or 60.0, 0, str(path))
+                              sel.timeout_s or 60.0, 0, str(path), planned=len(cases))
     cases = _unique(cases, files[0] if files else Path("."))
     used = {c.source for c in cases}
     return Plan("problem-file", cases, files, {k: v for k, v in sources.items() if k in used})

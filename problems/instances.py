@@ -8,11 +8,14 @@ expected, and nothing runs before the whole file has passed.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
+from collections import Counter
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, Iterator
 
 import jsonschema
 
@@ -23,6 +26,60 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+MAX_DEPTH = 32  # arrays and tables inside one another in an input file
+MAX_INTEGER = 2**63 - 1  # TOML's integers are 64-bit; a larger one cannot become a float or an array size
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The largest expansions a run accepts, checked before anything is allocated;
+    ``ocsuite run --max-instances/--max-points/--max-cases N`` raise them."""
+
+    instances: int = 200_000  # instances per instance file: grid points, Monte-Carlo draws, random targets
+    points: int = 100_000  # points per instance: a path's point_count, a schedule's points, a region grid
+    cases: int = 200_000  # cases per run, the whole matrix before --shard
+
+
+# kind -> (what the limit counts, the option of ocsuite run that raises it)
+LIMITED = {"instances": ("instances per instance file", "--max-instances"),
+           "points": ("points per instance", "--max-points"),
+           "cases": ("cases per run", "--max-cases")}
+_limits: ContextVar[Limits] = ContextVar("limits", default=Limits())
+_file_instances: ContextVar[list[int]] = ContextVar("file_instances", default=[0])
+
+
+def current_limits() -> Limits:
+    return _limits.get()
+
+
+@contextlib.contextmanager
+def using_limits(limits: Limits) -> Iterator[None]:
+    token = _limits.set(limits)
+    try:
+        yield
+    finally:
+        _limits.reset(token)
+
+
+def limit_error(where: str, count: int, kind: str, at_least: bool = False) -> InputError:
+    what, option = LIMITED[kind]
+    return InputError(f"{where}: {'at least ' if at_least else ''}{count} {kind}, more than the limit of "
+                      f"{getattr(current_limits(), kind)} {what} (raise it with ocsuite run {option} N)")
+
+
+def check_count(source: str, where: list, count: int | float, kind: str) -> int:
+    """A count a problem is about to expand (``kind`` ``instances``: grid points, draws,
+    random targets, summed over the file; ``points``: points of one instance), checked
+    against the limits before anything is allocated. Returns it as an int."""
+    count = int(count)
+    total = count
+    if kind == "instances":
+        used = _file_instances.get()
+        used[0] += count
+        total = used[0]
+    if total > getattr(current_limits(), kind):
+        raise limit_error(f"{source}: {key_path(where)}", count if kind == "points" else total, kind)
+    return count
 
 
 @dataclass(frozen=True)
@@ -41,11 +98,29 @@ def read_toml(path: str | Path) -> dict:
         raise InputError(f"{path}: file not found")
     try:
         with path.open("rb") as fh:
-            return tomllib.load(fh)
+            doc = tomllib.load(fh)
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise InputError(f"{path}: not valid TOML ({str(err).splitlines()[0]})") from None
+    except RecursionError:
+        raise InputError(f"{path}: nested too deeply; expected at most {MAX_DEPTH} levels of arrays and tables") from None
     except OSError as err:
         raise InputError(f"{path}: cannot be read ({err.strerror})") from None
+    where = _too_deep(doc)
+    if where is not None:
+        raise InputError(f"{path}: {key_path(where)}: nested too deeply; expected at most {MAX_DEPTH} levels of arrays and tables")
+    return doc
+
+
+def _too_deep(doc: Any) -> list | None:
+    """Key path of a value nested deeper than MAX_DEPTH, else None (iterative: no recursion limit)."""
+    stack = [(doc, [])]
+    while stack:
+        value, where = stack.pop()
+        if len(where) > MAX_DEPTH:
+            return where
+        items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+        stack += [(item, where + [key]) for key, item in items]
+    return None
 
 
 def key_path(parts: Iterable[Any]) -> str:
@@ -89,8 +164,11 @@ def schema_error_line(path: Path | str, error: jsonschema.ValidationError) -> st
 
 
 def first_non_finite(value: Any, where: list) -> list | None:
-    """Key path of the first NaN or infinite number in a nested document, else None."""
+    """Key path of the first NaN or infinite number, or integer beyond 64 bits, in a
+    nested document, else None."""
     if isinstance(value, float) and not math.isfinite(value):
+        return where
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_INTEGER:
         return where
     if isinstance(value, dict):
         items = value.items()
@@ -105,12 +183,28 @@ def first_non_finite(value: Any, where: list) -> list | None:
     return None
 
 
+def _at(doc: Any, where: list) -> Any:
+    for key in where:
+        doc = doc[key]
+    return doc
+
+
+# TOML tells integers from floats: an "integer" is an int (jsonschema would also take 5.0 or 1e30)
+_Validator = jsonschema.validators.extend(
+    jsonschema.Draft202012Validator,
+    type_checker=jsonschema.Draft202012Validator.TYPE_CHECKER.redefine(
+        "integer", lambda _checker, value: isinstance(value, int) and not isinstance(value, bool)))
+
+
 def validate(doc: dict, schema: dict, path: Path | str) -> None:
     """Schema check plus the rule that every number is finite."""
     bad = first_non_finite(doc, [])
     if bad is not None:
-        raise InputError(f"{path}: {key_path(bad)}: expected a finite number, got nan or inf")
-    validator = jsonschema.Draft202012Validator(schema)
+        value = _at(doc, bad)
+        if isinstance(value, float):
+            raise InputError(f"{path}: {key_path(bad)}: expected a finite number, got nan or inf")
+        raise InputError(f"{path}: {key_path(bad)}: expected an integer of at most 64 bits (TOML's range), got {_describe(value)}")
+    validator = _Validator(schema)
     error = jsonschema.exceptions.best_match(validator.iter_errors(doc))
     if error is not None:
         raise InputError(schema_error_line(path, error))
@@ -163,9 +257,14 @@ def load_instance_file(path: str | Path) -> list[Instance]:
         )
     problem = get_problem(name)
     validate(doc, problem.schema, path)
-    instances = problem.expand(doc, source_name(path))
-    names = [inst.name for inst in instances]
-    duplicate = next((n for n in names if names.count(n) > 1), None)
+    token = _file_instances.set([0])
+    try:
+        instances = problem.expand(doc, source_name(path))
+    finally:
+        _file_instances.reset(token)
+    if len(instances) > current_limits().instances:
+        raise limit_error(f"{path}: instance", len(instances), "instances")
+    duplicate = next((n for n, k in Counter(inst.name for inst in instances).items() if k > 1), None)
     if duplicate is not None:
         raise InputError(f"{path}: instance: name {duplicate!r} is used twice; expected unique names")
     return instances

@@ -34,7 +34,7 @@ from ocsuite.problems.accommodation import model
 from ocsuite.problems.base import Problem
 from ocsuite.problems.errors import InputError
 from ocsuite.problems.formulation import QP, PathMotion, SampledTrajectory, Verification
-from ocsuite.problems.instances import Instance, file_schema, key_path, merged_instances
+from ocsuite.problems.instances import Instance, check_count, file_schema, key_path, merged_instances
 
 NAME = "inverse_accommodation"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
@@ -130,6 +130,8 @@ def expand(doc: dict, source: str) -> list[Instance]:
         weights = _checked_matrix(inst["weights"], n, source, where + ["weights"], "weights") if "weights" in inst else np.ones((n, n))
         if "schedule" in inst and "valve_limits" not in inst:
             raise _fail(source, where + ["valve_limits"], "required with a schedule")
+        if "schedule" in inst:
+            check_count(source, where + ["schedule", "points"], inst["schedule"]["points"], "points")
         if "target" in inst:
             targets = [(raw["name"], _checked_matrix(inst["target"], n, source, where + ["target"], "target"))]
         elif "target_diagonal" in inst:
@@ -142,8 +144,9 @@ def expand(doc: dict, source: str) -> list[Instance]:
             low, high = spec.get("eigenvalue_range", [0.5, 5.0])
             if not 0 <= low < high:
                 raise _fail(source, where + ["random_target", "eigenvalue_range"], f"expected 0 <= low < high, got [{low}, {high}] (reversed range)")
+            count = check_count(source, where + ["random_target", "count"], spec["count"], "instances")
             targets = [(f"{raw['name']}/seed={spec['seed'] + k}", _random_psd(n, spec["seed"] + k, low, high))
-                       for k in range(spec["count"])]
+                       for k in range(count)]
         for name, target in targets:
             if not np.any(weights * target):
                 raise _fail(source, where + [sources[0]], "expected a non-zero (weighted) target matrix")

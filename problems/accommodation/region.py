@@ -31,7 +31,7 @@ from ocsuite.problems.accommodation import model
 from ocsuite.problems.base import Problem
 from ocsuite.problems.errors import InputError
 from ocsuite.problems.formulation import LPBatch, Verification
-from ocsuite.problems.instances import Instance, file_schema, key_path, merged_instances
+from ocsuite.problems.instances import Instance, check_count, file_schema, key_path, merged_instances
 
 NAME = "accommodation_region"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
@@ -56,13 +56,12 @@ INSTANCE_PROPERTIES = {
 SCHEMA = file_schema(NAME, INSTANCE_PROPERTIES)
 
 
-def _axis_values(spec, source, where) -> np.ndarray:
+def _check_axis(spec, source, where) -> None:
     start, stop, count = spec
     if count != int(count) or count < 2:
         raise InputError(f"{source}: {key_path(where)}: expected [start, stop, count] with a whole count >= 2")
     if not start < stop:
         raise InputError(f"{source}: {key_path(where)}: expected start < stop, got [{start}, {stop}] (reversed range)")
-    return np.linspace(start, stop, int(count))
 
 
 def expand(doc: dict, source: str) -> list[Instance]:
@@ -71,7 +70,8 @@ def expand(doc: dict, source: str) -> list[Instance]:
         for table in ("grid", "closed_form_grid"):
             if table in inst:
                 for axis in ("x", "y"):
-                    _axis_values(inst[table][axis], source, where + [table, axis])
+                    _check_axis(inst[table][axis], source, where + [table, axis])
+                check_count(source, where + [table], int(inst[table]["x"][2]) * int(inst[table]["y"][2]), "points")
         low, high = inst.get("family_gamma_range", [0.01, 8.0])
         if not low < high:
             raise InputError(f"{source}: {key_path(where + ['family_gamma_range'])}: expected low < high, got [{low}, {high}] (reversed range)")

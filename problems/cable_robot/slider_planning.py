@@ -46,7 +46,7 @@ from ocsuite.problems.base import Problem
 from ocsuite.problems.errors import InputError
 from ocsuite.problems.formulation import (NLP, NLPData, NLPSequence, PathMotion, SampledTrajectory,
                                   SequenceData, Verification)
-from ocsuite.problems.instances import Instance, file_schema, key_path, merged_instances
+from ocsuite.problems.instances import Instance, check_count, file_schema, key_path, merged_instances
 
 NAME = "slider_planning"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
@@ -147,7 +147,7 @@ def expand(doc: dict, source: str) -> list[Instance]:
         if path["shape"] == "line" and np.allclose(path["start_mm"], path["end_mm"]):
             raise _fail(source, where + ["path"], "expected a line with distinct start_mm and end_mm")
         single.check_common(robot_cfg, inst, source, where)
-        points, _, _ = path_points(path, inst["point_count"])
+        points, _, _ = path_points(path, check_count(source, where + ["point_count"], inst["point_count"], "points"))
         for k, point in enumerate(points):
             if not single.inside_triangle(robot_cfg, point):
                 raise _fail(source, where + ["path"], f"the path leaves the workspace: point {k} at ({point[0]:.4g}, {point[1]:.4g}) mm is outside the track triangle")

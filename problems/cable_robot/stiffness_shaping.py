@@ -34,7 +34,7 @@ from ocsuite.problems.cable_robot.model import CableRobot, cable_state, stiffnes
 from ocsuite.problems.base import Problem
 from ocsuite.problems.errors import InputError
 from ocsuite.problems.formulation import NLP, NLPData, PointToPoint, SampledTrajectory, Verification
-from ocsuite.problems.instances import Instance, file_schema, key_path, merged_instances
+from ocsuite.problems.instances import Instance, check_count, file_schema, key_path, merged_instances
 
 NAME = "stiffness_shaping"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
@@ -161,14 +161,14 @@ def _fail(source: str, where: list, expected: str) -> InputError:
 
 
 def _grid_points(grid: dict, source: str, where: list) -> list[tuple[float, float]]:
-    axes = []
     for axis in ("x", "y"):
         start, stop, count = grid[axis]
         if count != int(count) or count < 1:
             raise _fail(source, where + ["grid_mm", axis], f"expected [start, stop, count] with a whole count >= 1, got count {count}")
         if stop < start or (count > 1 and stop == start):
             raise _fail(source, where + ["grid_mm", axis], f"expected start < stop, got [{start}, {stop}] (reversed range)")
-        axes.append(np.linspace(start, stop, int(count)))
+    check_count(source, where + ["grid_mm"], int(grid["x"][2]) * int(grid["y"][2]), "instances")
+    axes = [np.linspace(grid[axis][0], grid[axis][1], int(grid[axis][2])) for axis in ("x", "y")]
     return [(float(x), float(y)) for y in axes[1] for x in axes[0]]
 
 

@@ -35,7 +35,7 @@ from ocsuite.problems.friction import lugre as friction
 from ocsuite.problems.base import Problem
 from ocsuite.problems.errors import InputError
 from ocsuite.problems.formulation import PointToPoint, SampledTrajectory, Verification
-from ocsuite.problems.instances import Instance, file_schema, key_path, merged_instances
+from ocsuite.problems.instances import Instance, check_count, file_schema, key_path, merged_instances
 
 NAME = "impulse_scheduling"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
@@ -120,7 +120,7 @@ def expand(doc: dict, source: str) -> list[Instance]:
             if not 0 < low <= high:
                 raise _fail(source, where + ["monte_carlo", "step_range"], f"expected 0 < low <= high, got [{low}, {high}]")
             rng = np.random.default_rng(mc["seed"])
-            for k in range(mc["draws"]):
+            for k in range(check_count(source, where + ["monte_carlo", "draws"], mc["draws"], "instances")):
                 scale = 1.0 + rng.uniform(-mc["friction_spread"], mc["friction_spread"], len(PLANT_KEYS))
                 drawn = {key: getattr(plant, key) * s for key, s in zip(PLANT_KEYS, scale)}
                 if drawn["F_C"] > drawn["F_s"]:
