@@ -307,10 +307,11 @@ def cmd_merge(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     from ocsuite.benchmarks.compare import CHECKS, Thresholds, compare, render
 
-    fail_on = tuple(n.strip() for n in args.fail_on.split(",") if n.strip())
+    fail_on = tuple(n.strip() for n in args.fail_on.split(","))
     for name in fail_on:
         if name not in CHECKS:
-            raise InputError(f"--fail-on: unknown check {name!r} (expected some of: {', '.join(CHECKS)})")
+            raise InputError(f"--fail-on: {'unknown check ' + repr(name) if name else 'expected a non-empty check name'} "
+                             f"(expected a comma list of: {', '.join(CHECKS)})")
     if not args.factor > 1:
         raise InputError(f"--factor: expected a ratio above 1, got {args.factor}")
     if not 0 < args.alpha < 1:

@@ -138,14 +138,19 @@ def compare(base_dir: Path, new_dir: Path, t: Thresholds) -> Comparison:
 def summary_blocks(result: Comparison, t: Thresholds, level: int = 2) -> list:
     """The comparison as report blocks: the thresholds, the regressions, the improvements."""
     failing = [r for r in result.regressions if not r.get("ignored")]
-    listed = [r for r in result.regressions if not r.get("ignored")] + [r for r in result.regressions if r.get("ignored")]
+    ignored = [r for r in result.regressions if r.get("ignored")]
     return [
         Text(f"{result.matched} cases matched, {result.new_cases} new; thresholds: time x{t.factor:g} "
              f"(rank test at {t.alpha:g}, {MIN_REPEATS}+ repeats a side, medians under {t.min_time_s:g} s not timed), "
              f"objective rtol {t.objective_rtol:g}; failing checks: {', '.join(t.fail_on)}."),
-        Heading(level, f"Regressions ({len(failing)} failing, {len(listed) - len(failing)} not failing)"),
-        document.table("compare-regressions", ["case", "check", "detail", "fails the run"],
-                       [[r["case"], r["check"], r["detail"], "no" if r.get("ignored") else "yes"] for r in listed]),
+        Heading(level, f"Regressions ({len(failing)})"),
+        Text("Each fails the run (exit status 1)."),
+        document.table("compare-regressions", ["case", "check", "detail"],
+                       [[r["case"], r["check"], r["detail"]] for r in failing]),
+        Heading(level, f"Regressions not failing the run ({len(ignored)})"),
+        Text("Regressions of the checks left out of --fail-on: listed, never failing."),
+        document.table("compare-regressions-not-failing", ["case", "check", "detail"],
+                       [[r["case"], r["check"], r["detail"]] for r in ignored]),
         Heading(level, f"Improvements ({len(result.improvements)})"),
         document.table("compare-improvements", ["case", "check", "detail"],
                        [[r["case"], r["check"], r["detail"]] for r in result.improvements]),

@@ -23,16 +23,22 @@ def runs(tmp_path_factory):
     return made
 
 
+def failing(stdout: str) -> list[str]:
+    """The table rows of the "Regressions" section: the ones that fail the run."""
+    section = stdout.split("## Regressions (", 1)[1].split("\n## ", 1)[0]
+    return [line for line in section.splitlines()[1:] if line.startswith("| ") and not line.startswith("| case |")]
+
+
 def test_a_run_against_itself_has_no_regression(runs):
     proc = run_cli("compare", str(runs["base"]), str(runs["base"]))
     assert proc.returncode == 0, proc.stdout
-    assert "## Regressions (0 failing, 0 not failing)" in proc.stdout and "4 cases matched" in proc.stdout
+    assert "## Regressions (0)\n" in proc.stdout and "4 cases matched" in proc.stdout
 
 
 def test_a_slower_backend_is_reported_and_only_it(runs):
     proc = run_cli("compare", str(runs["base"]), str(runs["slow"]))
     assert proc.returncode == 1
-    regressions = [line for line in proc.stdout.splitlines() if line.endswith("| yes |")]
+    regressions = failing(proc.stdout)
     assert len(regressions) == 2  # both centre instances, ipopt only
     assert all("casadi-ipopt" in line and "| time |" in line and "rank test p" in line for line in regressions)
     # the same comparison passes when time is not a failing check
@@ -43,7 +49,7 @@ def test_a_slower_backend_is_reported_and_only_it(runs):
 def test_a_wrong_backend_loses_success(runs):
     proc = run_cli("compare", str(runs["base"]), str(runs["wrong"]), "--fail-on", "success,objective,status,missing")
     assert proc.returncode == 1
-    regressions = [line for line in proc.stdout.splitlines() if line.endswith("| yes |")]
+    regressions = failing(proc.stdout)
     assert regressions and all("casadi-ipopt" in line and "| success |" in line for line in regressions)
     assert len(regressions) == 2
 
@@ -51,8 +57,24 @@ def test_a_wrong_backend_loses_success(runs):
 def test_bad_compare_arguments(runs, tmp_path):
     proc = run_cli("compare", str(runs["base"]), str(tmp_path))
     assert proc.returncode == 2 and proc.stderr.startswith("ocsuite: error:") and len(proc.stderr.splitlines()) == 1
-    proc = run_cli("compare", str(runs["base"]), str(runs["base"]), "--fail-on", "speed")
-    assert proc.returncode == 2 and "--fail-on" in proc.stderr
+    for value in ("speed", ",", "", "time,,success"):
+        proc = run_cli("compare", str(runs["base"]), str(runs["base"]), "--fail-on", value)
+        assert proc.returncode == 2 and proc.stdout == "", value
+        assert proc.stderr.startswith("ocsuite: error: --fail-on") and len(proc.stderr.splitlines()) == 1
+        assert "time, success, objective, status, missing" in proc.stderr
+
+
+def test_every_heading_counts_what_it_lists(runs):
+    proc = run_cli("compare", str(runs["base"]), str(runs["wrong"]), "--fail-on", "time")
+    assert proc.returncode == 0, proc.stdout
+    sections = proc.stdout.split("\n## ")[1:]
+    counts = {}
+    for section in sections:
+        heading, body = section.split("\n", 1)
+        rows = [line for line in body.splitlines() if line.startswith("| ") and not line.startswith("| case |")]
+        counts[heading.rsplit(" (", 1)[0]] = len(rows)
+        assert heading.endswith(f"({len(rows)})"), heading
+    assert counts["Regressions"] == 0 and counts["Regressions not failing the run"] >= 2
 
 
 def test_a_changed_formulation_is_not_a_regression(runs, tmp_path):
@@ -83,7 +105,7 @@ def test_time_without_repeats_is_not_tested(tmp_path):
     assert run_cli(*one, "--out", str(tmp_path / "slow"), plugins="tests.plugin_slow_ipopt").returncode == 0
     proc = run_cli("compare", str(tmp_path / "base"), str(tmp_path / "slow"))
     assert proc.returncode == 0, proc.stdout
-    assert "## Regressions (0 failing, 0 not failing)" in proc.stdout
+    assert "## Regressions (0)\n" in proc.stdout
     untested = proc.stdout.split("## Time not tested", 1)[1]
     # both slowed ipopt cases are listed (sqpmethod's may be too, where a busy machine takes it past 1 ms)
     slowed = [line for line in untested.splitlines() if "casadi-ipopt" in line and "1 and 1 repeats" in line]

@@ -38,9 +38,9 @@ def test_the_script_fails_on_a_regression_and_only_then(tmp_path):
     checks = "success,objective,status,missing"  # one repeat: times are not tested
     same = nightly(FEW, tmp_path / "same", baseline=str(base), fail_on=checks)
     assert same.returncode == 0, same.stdout + same.stderr[-2000:]
-    assert "Regressions (0 failing" in (tmp_path / "same" / "compare.md").read_text()
+    assert "## Regressions (0)\n" in (tmp_path / "same" / "compare.md").read_text()
     assert "Comparison with base" in (tmp_path / "same" / "report.html").read_text()
     wrong = nightly(FEW, tmp_path / "wrong", baseline=str(base), fail_on=checks, plugins="tests.plugin_wrong_ipopt")
     assert wrong.returncode == 1, wrong.stdout + wrong.stderr[-2000:]
     compared = (tmp_path / "wrong" / "compare.md").read_text()
-    assert "Regressions (2 failing" in compared and compared.count("| success |") == 2
+    assert "## Regressions (2)\n" in compared and compared.count("| success |") == 2
