@@ -12,8 +12,10 @@ from __future__ import annotations
 import base64
 import math
 import html
+import re
 from dataclasses import dataclass
 from pathlib import Path
+from urllib.parse import quote
 
 import pandas as pd
 
@@ -53,8 +55,26 @@ def table(name: str, header: list[str], rows: list[list[str]]) -> Table:
     return Table(name, pd.DataFrame(rows, columns=header, dtype=object))
 
 
+# `&`, and `<` or `>` unless a comparison or an arrow (`a < b`, `<=`, `->`): what Markdown
+# could read as an HTML tag or entity
+_HTML_SIGNIFICANT = re.compile(r"&|<(?![\s=])|>(?![\s=])")
+_ENTITY = {"&": "&amp;", "<": "&lt;", ">": "&gt;"}
+_LINE_BREAK = re.compile("\r\n|[\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029]")
+
+
+def escape_markdown(text: str) -> str:
+    """Text taken from input (instance, file and backend names, messages), made inert in
+    Markdown: HTML-significant characters become entities. Every Markdown writer goes
+    through it, so the Markdown shows what the HTML page shows."""
+    return _HTML_SIGNIFICANT.sub(lambda m: _ENTITY[m.group()], text)
+
+
+def _one_line(text: str) -> str:
+    return _LINE_BREAK.sub(" ", escape_markdown(text))
+
+
 def _cell(value) -> str:
-    return str(value).replace("|", "\\|").replace("\n", " ")
+    return _one_line(str(value)).replace("\\", "\\\\").replace("|", "\\|")
 
 
 def markdown_table(frame: pd.DataFrame) -> str:
@@ -67,13 +87,14 @@ def to_markdown(blocks: list) -> str:
     parts = []
     for block in blocks:
         if isinstance(block, Heading):
-            parts.append("#" * block.level + " " + block.text)
+            parts.append("#" * block.level + " " + _one_line(block.text))
         elif isinstance(block, Text):
-            parts.append(block.text)
+            parts.append(escape_markdown(block.text))
         elif isinstance(block, Table):
             parts.append(markdown_table(block.frame) if len(block.frame) else "None.")
         elif isinstance(block, Figure):
-            parts.append(f"![{block.title}]({block.path.name})")
+            title = re.sub(r"([\\\[\]])", r"\\\1", _one_line(block.title))
+            parts.append(f"![{title}]({quote(block.path.name)})")
     return "\n\n".join(parts) + "\n"
 
 
