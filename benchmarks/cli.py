@@ -108,7 +108,8 @@ def cmd_list() -> int:
     print("known problems: " + ", ".join(problem_names()))
     print("backends:")
     for name, backend in sorted(solvers.backends().items()):
-        state = "available" if backend.available() else "not installed"
+        hint = "" if backend.available() else backend.install_hint()
+        state = "available" if backend.available() else f"not installed{f' ({hint})' if hint else ''}"
         print(f"  {name:22s} kinds={','.join(backend.kinds):10s} {state}")
     print("smoothers:")
     for name, smoother in sorted(solvers.smoother_registry().items()):

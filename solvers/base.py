@@ -75,6 +75,11 @@ class Backend:
     def available(self) -> bool:
         return all(importlib.util.find_spec(p) is not None for p in self.packages)
 
+    def install_hint(self) -> str:
+        """How to install the backend where it is not installed ("" where that is unknown)."""
+        missing = [p for p in self.packages if importlib.util.find_spec(p) is None]
+        return f"pip install {' '.join(missing)}" if missing else ""
+
     def options(self, settings: str) -> dict[str, Any]:
         """The solver options of a settings profile (from the family's table; none for a
         backend without a table, such as a test plugin)."""

@@ -20,8 +20,10 @@ import numpy as np
 
 from ocsuite.solvers.base import Backend, Profile, SolveResult
 
-QPSOLVERS = ("clarabel", "cvxopt", "daqp", "ecos", "highs", "osqp", "piqp", "proxqp", "qpalm",
-             "quadprog", "scs")
+# the qpsolvers solvers offered, each with the PyPI distribution that installs it
+QPSOLVERS = {"clarabel": "clarabel", "cvxopt": "cvxopt", "daqp": "daqp", "ecos": "ecos", "highs": "highspy",
+             "osqp": "osqp", "piqp": "piqp", "proxqp": "proxsuite", "qpalm": "qpalm", "quadprog": "quadprog",
+             "scs": "scs"}
 _DEFAULTS = {name: {} for name in (*QPSOLVERS, "osqp-api", "casadi-qpoases", "casadi-qrqp")}
 # settings profile -> options per QP solver and the verification tolerance (a factor on the
 # instance file's KKT and bound tolerances, 1e-6 and 1e-7): the one place options are mapped.
@@ -96,6 +98,9 @@ class QpsolversBackend(Backend):
         import qpsolvers
 
         return self.solver in qpsolvers.available_solvers
+
+    def install_hint(self) -> str:
+        return f"{super().install_hint() or 'pip install'} {QPSOLVERS[self.solver]}"
 
     def build(self, formulation, settings: str) -> QpsolversSolver:
         return QpsolversSolver(self.solver, formulation, self.options(settings))

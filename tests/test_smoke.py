@@ -51,3 +51,22 @@ def test_figure_file_names_are_safe_for_any_instance_name():
 
     assert safe_name("random-n3/seed=200") == "random-n3_seed_200"
     assert "/" not in safe_name("grid/x=-100,y=50")
+
+
+def test_the_default_suite_uses_only_installed_backends():
+    from ocsuite import solvers
+    from ocsuite.benchmarks.suite import DEFAULT_SUITE, Selection, plan_suite
+
+    used = {case.backend for case in plan_suite(DEFAULT_SUITE, Selection()).cases}
+    assert "qpsolvers-qpalm" in used
+    assert [name for name in sorted(used) if not solvers.get_backend(name).available()] == []
+
+
+def test_list_says_how_to_install_a_missing_backend(capsys, monkeypatch):
+    from ocsuite.benchmarks.cli import main
+    from ocsuite.solvers.qp import QpsolversBackend
+
+    monkeypatch.setattr(QpsolversBackend, "available", lambda self: self.solver != "qpalm")
+    assert main(["list"]) == 0
+    line = next(line for line in capsys.readouterr().out.splitlines() if "qpsolvers-qpalm" in line)
+    assert line.endswith("not installed (pip install qpalm)")
