@@ -55,9 +55,9 @@ def table(name: str, header: list[str], rows: list[list[str]]) -> Table:
     return Table(name, pd.DataFrame(rows, columns=header, dtype=object))
 
 
-# `&`, and `<` or `>` unless a comparison or an arrow (`a < b`, `<=`, `->`): what Markdown
-# could read as an HTML tag or entity
-_HTML_SIGNIFICANT = re.compile(r"&|<(?![\s=])|>(?![\s=])")
+# what Markdown could read as an HTML tag or entity: `&`, and `<` or `>` unless part of a
+# comparison or an arrow (`a < b`, `<=`, `a > b`, `>= 1`, `->`)
+_HTML_SIGNIFICANT = re.compile(r"&|<(?![\s=])|(?<=[^\s-])>")
 _ENTITY = {"&": "&amp;", "<": "&lt;", ">": "&gt;"}
 _LINE_BREAK = re.compile("\r\n|[\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029]")
 

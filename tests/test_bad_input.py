@@ -1,12 +1,14 @@
 """Bad input: one clear line naming file, key and expectation; exit 2; nothing written."""
 
+import os
 import re
 from pathlib import Path
 
 import pytest
 
 from ocsuite.benchmarks.cli import main
-from tests.conftest import BUNDLED, run_cli
+from ocsuite.problems.errors import InputError
+from tests.conftest import BUNDLED, REPO, run_cli
 
 GOOD = BUNDLED.read_text()
 
@@ -140,3 +142,88 @@ def test_not_utf8_and_report_on_a_non_run(capsys, tmp_path):
     assert code == 2 and "not valid TOML" in err
     code, err = run_main(capsys, "report", str(tmp_path))
     assert code == 2 and "not a run directory" in err
+
+
+PLANNING = (REPO / "problems" / "cable_robot" / "slider_planning.toml").read_text()
+IMPULSE = (REPO / "problems" / "friction" / "impulse_scheduling.toml").read_text()
+GRID = "grid_mm = { x = [-100.0, 100.0, 5], y = [-100.0, 100.0, 5] }"
+
+
+@pytest.mark.parametrize("text, expected", [
+    (GOOD.replace(GRID, "grid_mm = { x = [-100.0, 100.0, 10000], y = [-100.0, 100.0, 1000] }"),
+     ["instance[8].grid_mm: 10000000 instances, more than the limit of 200000 instances per instance file",
+      "--max-instances N"]),
+    (GOOD.replace(GRID, "grid_mm = { x = [-100.0, 100.0, 1e30], y = [-100.0, 100.0, 5] }"),
+     ["instance[8].grid_mm", "more than the limit", "--max-instances N"]),
+    (GOOD.replace(GRID, "grid_mm = { x = [-100.0, 100.0, 99999999999999999999], y = [-100.0, 100.0, 5] }"),
+     ["instance[8].grid_mm.x[2]: expected an integer of at most 64 bits", "99999999999999999999"]),
+    (PLANNING.replace("point_count = 36\n", "point_count = 100000000\n"),
+     ["point_count: 100000000 points, more than the limit of 100000 points per instance", "--max-points N"]),
+    (PLANNING.replace("point_count = 36\n", "point_count = 1e30\n"), ["point_count: expected integer, got float 1e+30"]),
+    (IMPULSE.replace("draws = 20,", "draws = 1000000000,"),
+     ["monte_carlo.draws", "more than the limit of 200000 instances per instance file", "--max-instances N"]),
+    (IMPULSE.replace("draws = 20,", "draws = 20.0,"), ["monte_carlo.draws: expected integer, got float 20.0"]),
+    ("problem = " + "[" * 5000 + "]" * 5000, ["nested too deeply; expected at most 32 levels"]),
+    ("problem = " + "[" * 40 + "]" * 40, ["problem[0]", "nested too deeply"]),
+    ('"odd\\nkey\\u001b[2J" = 1\n' + GOOD, ["unknown key", "odd\\nkey\\x1b[2J"]),
+])
+def test_counts_and_depths_past_the_limits_are_refused(capsys, tmp_path, text, expected):
+    path = write(tmp_path, text)
+    line = check_refused(capsys, tmp_path, ["--problem-file", str(path)], str(path), *expected)
+    assert line.isprintable()
+
+
+def test_the_limits_are_options_of_run(capsys, tmp_path):
+    check_refused(capsys, tmp_path, ["--max-cases", "3"], "more than the limit of 3 cases per run", "--max-cases N")
+    check_refused(capsys, tmp_path, ["--max-instances", "10", "--problem-file", str(BUNDLED)],
+                  "instance[8].grid_mm: 25 instances, more than the limit of 10", "--max-instances N")
+    check_refused(capsys, tmp_path, ["--max-points", "0"], "--max-points: expected a whole number >= 1, got 0")
+    # raised, a file past the default limit plans
+    from ocsuite.benchmarks.suite import Selection, plan_problem_files
+    from ocsuite.problems.instances import Limits, using_limits
+
+    big = write(tmp_path, PLANNING.replace("point_count = 36\n", "point_count = 200000\n"), "big.toml")
+    with pytest.raises(InputError, match="points per instance"):
+        plan_problem_files([str(big)], Selection(instances=["circle-36"]))
+    with using_limits(Limits(points=200_000)):
+        assert plan_problem_files([str(big)], Selection(instances=["circle-36"], backends=["casadi-ipopt"])).cases
+
+
+def test_every_bundled_suite_plans_within_the_default_limits():
+    from ocsuite.benchmarks.suite import SUITE_DIR, Selection, plan_suite
+
+    for suite in sorted(SUITE_DIR.glob("*.toml")):
+        assert plan_suite(str(suite), Selection()).cases
+
+
+def _unwritable(monkeypatch, blocked: Path) -> None:
+    """What a read-only directory does to a non-root user (root may write anywhere)."""
+    mkdir, write_text = Path.mkdir, Path.write_text
+
+    def refuse(path: Path):
+        if blocked in (path, *path.parents):
+            raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(Path, "mkdir", lambda self, *a, **k: (refuse(self), mkdir(self, *a, **k))[1])
+    monkeypatch.setattr(Path, "write_text", lambda self, *a, **k: (refuse(self), write_text(self, *a, **k))[1])
+
+
+def test_unwritable_out_directories_are_one_line(capsys, monkeypatch, tmp_path):
+    blocked = tmp_path / "read-only"
+    _unwritable(monkeypatch, blocked)
+    code, err = run_main(capsys, "run", "--instance", "centre-max-stiffness-full", "--backend", "casadi-ipopt",
+                         "--smoother", "none", "--out", str(blocked / "run"))
+    assert code == 2 and err == f"ocsuite: error: {blocked / 'run'}: cannot be read or written (Permission denied)\n"
+    assert not blocked.exists()
+    code, err = run_main(capsys, "report", str(REPO / "results" / "baseline"), "--out", str(blocked / "report"))
+    assert code == 2 and err.startswith(f"ocsuite: error: {blocked / 'report'}") and len(err.splitlines()) == 1
+    assert not blocked.exists()
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
+def test_read_only_out_directory(tmp_path):
+    blocked = tmp_path / "read-only"
+    blocked.mkdir(mode=0o555)
+    proc = run_cli("run", "--instance", "centre-max-stiffness-full", "--backend", "casadi-ipopt", "--smoother", "none",
+                   "--out", str(blocked / "run"))
+    assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1 and "Permission denied" in proc.stderr

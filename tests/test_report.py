@@ -137,3 +137,33 @@ def test_html_report_loads_in_a_headless_browser(run_dir, tmp_path):
     assert check["shown"] == check["images"]
     assert check["tables"] == page.count("<table ") and check["tables"] >= 15 and check["rows"] > 40
     assert check["headings"] >= 7
+
+
+def test_markdown_escapes_what_input_can_hold():
+    from ocsuite.benchmarks import document
+    from ocsuite.benchmarks.document import Figure, Heading, Text
+
+    nasty = "<img src=x onerror=alert(1)> <script>x</script> a|b c\\|d & e\nf"
+    text = document.to_markdown([Heading(2, nasty), Text(nasty), document.table("t", ["name"], [[nasty]]),
+                                 Figure(f"{nasty} [x]", Path("a b.png"))])
+    assert "<img" not in text and "<script" not in text and "& e" not in text
+    assert "&lt;img src=x onerror=alert(1)&gt;" in text and "&lt;script&gt;x&lt;/script&gt;" in text
+    row = "| &lt;img src=x onerror=alert(1)&gt; &lt;script&gt;x&lt;/script&gt; a\\|b c\\\\\\|d &amp; e f |"
+    assert row in text.splitlines()
+    assert "![&lt;img" in text and "\\[x\\]](a%20b.png)" in text
+    # comparisons and arrows, as the committed report has them, are left alone
+    assert document.to_markdown([Text("a < b, c <= d, e > f, g >= h, i -> j")]) == "a < b, c <= d, e > f, g >= h, i -> j\n"
+
+
+def test_report_of_a_run_with_html_in_its_names(tmp_path):
+    text = (REPO / "problems" / "cable_robot" / "stiffness_shaping.toml").read_text()
+    text = text.replace('name = "centre-max-stiffness-full"', 'name = "<img src=x onerror=alert(1)>|<script>"')
+    bad = tmp_path / "<b>names&.toml"
+    bad.write_text(text)
+    out = tmp_path / "run"
+    proc = run_cli("run", "--problem-file", str(bad), "--instance", "<img*", "--backend", "casadi-ipopt",
+                   "--smoother", "none", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    report = (out / "report.md").read_text()
+    assert "&lt;img src=x onerror=alert(1)&gt;\\|&lt;script&gt;" in report
+    assert "<img" not in report and "<script" not in report and "<b>" not in report

@@ -148,7 +148,7 @@ def expand(doc: dict, source: str) -> list[Instance]:
             targets = [(f"{raw['name']}/seed={spec['seed'] + k}", _random_psd(n, spec["seed"] + k, low, high))
                        for k in range(count)]
         for name, target in targets:
-            if not np.any(weights * target):
+            if not np.any((weights != 0) & (target != 0)):
                 raise _fail(source, where + [sources[0]], "expected a non-zero (weighted) target matrix")
             if np.min(np.linalg.eigvalsh(target)) < -1e-12 * max(1.0, np.abs(target).max()):
                 raise _fail(source, where + [sources[0]], "expected a positive semidefinite target (an accommodation matrix)")

@@ -87,7 +87,7 @@ def _fail(source, where, expected) -> InputError:
 
 def _whole_multiple(value: float, unit: float) -> bool:
     ratio = value / unit
-    return ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) < 1e-6
+    return math.isfinite(ratio) and ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) < 1e-6
 
 
 def expand(doc: dict, source: str) -> list[Instance]:
