@@ -367,14 +367,14 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         print(f"ocsuite: error: {one_line(str(err))}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader (``| head``) went away: not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as err:
         if err.filename is None:  # not a file that could not be read or written: a bug, with its traceback
             raise
         print(f"ocsuite: error: {one_line(str(err.filename))}: cannot be read or written ({err.strerror})", file=sys.stderr)
         return 2
-    except BrokenPipeError:  # the reader (``| head``) went away: not an error of ours
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -45,7 +45,7 @@ LIMITED = {"instances": ("instances per instance file", "--max-instances"),
            "points": ("points per instance", "--max-points"),
            "cases": ("cases per run", "--max-cases")}
 _limits: ContextVar[Limits] = ContextVar("limits", default=Limits())
-_file_instances: ContextVar[list[int]] = ContextVar("file_instances", default=[0])
+_file_instances: ContextVar[list[int] | None] = ContextVar("file_instances", default=None)  # while a file expands
 
 
 def current_limits() -> Limits:
@@ -73,8 +73,8 @@ def check_count(source: str, where: list, count: int | float, kind: str) -> int:
     against the limits before anything is allocated. Returns it as an int."""
     count = int(count)
     total = count
-    if kind == "instances":
-        used = _file_instances.get()
+    used = _file_instances.get()
+    if kind == "instances" and used is not None:
         used[0] += count
         total = used[0]
     if total > getattr(current_limits(), kind):
