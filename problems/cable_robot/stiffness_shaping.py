@@ -35,7 +35,7 @@ from ocsuite.problems.cable_robot.model import CableRobot, cable_state, stiffnes
 from ocsuite.problems.base import Problem
 from ocsuite.problems.errors import InputError
 from ocsuite.problems.formulation import NLP, NLPData, PointToPoint, SampledTrajectory, Verification
-from ocsuite.problems.instances import Instance, file_schema, key_path, merged_instances
+from ocsuite.problems.instances import Instance, check_count, file_schema, key_path, merged_instances
 
 NAME = "stiffness_shaping"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
@@ -162,19 +162,19 @@ def _fail(source: str, where: list, expected: str) -> InputError:
     return InputError(f"{source}: {key_path(where)}: {expected}")
 
 
-def _axis(spec: list, source: str, where: list) -> np.ndarray:
-    """``[start, stop, count]`` -> ``count`` evenly spaced values from start to stop."""
+def _axis_count(spec: list, source: str, where: list) -> int:
+    """The count of a ``[start, stop, count]`` axis, its range checked (nothing allocated)."""
     start, stop, count = spec
     if count != int(count) or count < 1:
         raise _fail(source, where, f"expected [start, stop, count] with a whole count >= 1, got count {count}")
     if stop < start or (count > 1 and stop == start):
         raise _fail(source, where, f"expected start < stop, got [{start}, {stop}] (reversed range)")
-    return np.linspace(start, stop, int(count))
+    return int(count)
 
 
-def _grid_points(grid: dict, source: str, where: list) -> list[tuple[float, float]]:
-    xs, ys = (_axis(grid[axis], source, where + ["grid_mm", axis]) for axis in ("x", "y"))
-    return [(float(x), float(y)) for y in ys for x in xs]
+def _axis(spec: list) -> np.ndarray:
+    """``[start, stop, count]`` -> ``count`` evenly spaced values from start to stop."""
+    return np.linspace(spec[0], spec[1], int(spec[2]))
 
 
 def check_robot(doc: dict, source: str) -> tuple[float, float]:
@@ -236,12 +236,19 @@ def expand(doc: dict, source: str) -> list[Instance]:
             "motion": inst["motion"],
             "description": inst.get("description", ""),
         }
+        axes = {axis: _axis_count(inst["grid_mm"][axis], source, where + ["grid_mm", axis]) for axis in ("x", "y")
+                if "grid_mm" in inst}
+        turns = _axis_count(inst["directions_deg"], source, where + ["directions_deg"]) if "directions_deg" in inst else 1
+        if axes or turns > 1:  # before anything is allocated
+            check_count(source, where + ["grid_mm" if axes else "directions_deg"], axes.get("x", 1) * axes.get("y", 1) * turns,
+                        "instances")
         if "point_mm" in inst:
             points = [([], tuple(inst["point_mm"]))]
         else:
-            points = [([f"x={x:g},y={y:g}"], (x, y)) for x, y in _grid_points(inst["grid_mm"], source, where)]
+            xs, ys = (_axis(inst["grid_mm"][axis]) for axis in ("x", "y"))
+            points = [([f"x={x:g},y={y:g}"], (float(x), float(y))) for y in ys for x in xs]
         if "directions_deg" in inst:
-            directions = [([f"u={u:g}"], float(u)) for u in _axis(inst["directions_deg"], source, where + ["directions_deg"])]
+            directions = [([f"u={u:g}"], float(u)) for u in _axis(inst["directions_deg"])]
         else:
             directions = [([], float(inst.get("direction_deg", 0.0)))]
         for suffix, (x, y) in points:
