@@ -73,7 +73,9 @@ def displacement_table(frame: pd.DataFrame) -> list:
 
 def offset_ablation(draws: pd.DataFrame) -> document.Table:
     """Sec. 3.4 over the Monte-Carlo draws: the limit-cycle offset against pid-impulse and
-    against the dead zone alone, with how often eq. 9 widened a pulse."""
+    against the dead zone alone, with how often a pulse was decided in eq. 9's band
+    [dead zone, switching bound): the pulses limit-cycle-offset widened, and those the
+    other two would have."""
     rows = []
     for family, group in draws.groupby("family", sort=True):
         for backend, g in group[group.backend.isin(["pid-impulse", "dead-zone-only", "limit-cycle-offset"])].groupby(
@@ -89,7 +91,7 @@ def offset_ablation(draws: pd.DataFrame) -> document.Table:
     return document.table("impulse_scheduling-offset-ablation",
                           ["Monte Carlo", "controller", "draws", "median tail |e|", "tail |e| 10-90%",
                            "median x better than pid-impulse", "median x better than dead-zone-only",
-                           "draws where eq. 9 widened a pulse", "median widened pulses"], rows)
+                           "draws with a pulse decided in eq. 9's band", "median such pulses"], rows)
 
 
 def _schedule_verdicts(draws: pd.DataFrame) -> list[str]:
