@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -62,13 +62,16 @@ class Case:
         return (self.problem, self.source, self.formulation, self.backend, self.settings)
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        # every field is a scalar: no need for asdict's recursive copy (a 10^5-case plan)
+        return {name: getattr(self, name) for name in CASE_FIELDS}
 
     @classmethod
     def from_dict(cls, doc: dict) -> "Case":
-        names = {f.name for f in fields(cls)}
-        return cls(**{k: v for k, v in doc.items() if k in names})
+        return cls(**{k: v for k, v in doc.items() if k in _CASE_NAMES})
 
+
+CASE_FIELDS = tuple(f.name for f in fields(Case))
+_CASE_NAMES = frozenset(CASE_FIELDS)
 
 CORE_COLUMNS = (
     "run_id", "suite", "problem", "instance", "formulation", "backend", "settings",

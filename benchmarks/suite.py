@@ -156,6 +156,17 @@ def expand_entry(instances: list[Instance], entry: dict, sel: Selection,
         for f in entry["formulations"]:
             if f not in known_forms:
                 raise InputError(f"{where}.formulations: unknown formulation {f!r} (expected one of: {', '.join(sorted(known_forms))})")
+    pairs: dict[tuple[str, str], tuple[list[str], list[str]]] = {}
+
+    def matching(problem, formulation: str) -> tuple[list[str], list[str]]:
+        """The entry's backends and smoothers that fit a formulation (the same for every instance)."""
+        key = (problem.name, formulation)
+        if key not in pairs:
+            kinds = problem.formulation_kinds(formulation)
+            pairs[key] = ([b for b in backend_names if kinds & set(solvers.get_backend(b).kinds)],
+                          [s for s in smoother_names if problem.motion_kind in solvers.get_smoother(s).kinds])
+        return pairs[key]
+
     cases = []
     for inst in instances:
         if sel.problems and inst.problem not in sel.problems:
@@ -169,9 +180,7 @@ def expand_entry(instances: list[Instance], entry: dict, sel: Selection,
         for formulation in problem.formulations(inst):
             if wanted and formulation not in wanted:
                 continue
-            kinds = problem.formulation_kinds(formulation)
-            backends = [b for b in backend_names if kinds & set(solvers.get_backend(b).kinds)]
-            smoothers = [s for s in smoother_names if problem.motion_kind in solvers.get_smoother(s).kinds]
+            backends, smoothers = matching(problem, formulation)
             total = planned + len(cases) + len(backends) * len(settings) * len(smoothers) * repeats
             if total > current_limits().cases:
                 raise limit_error(where, total, "cases", at_least=True)

@@ -197,12 +197,15 @@ def check_common(robot_cfg: dict, inst: dict, source: str, where: list) -> None:
         raise _fail(source, where + ["extension_margin_mm"], "expected a margin below robot.max_extension_mm")
 
 
+_SIDE_NORMALS = tuple((math.cos(math.radians(a)), math.sin(math.radians(a))) for a in (270.0, 30.0, 150.0))
+
+
 def inside_triangle(robot_cfg: dict, point) -> bool:
     """Strictly inside the track triangle: closer than the inradius to every side
     (outward normals at 270, 30 and 150 degrees)."""
     x, y = point
-    return all(x * math.cos(math.radians(a)) + y * math.sin(math.radians(a)) < robot_cfg["side_distance_mm"]
-               for a in (270.0, 30.0, 150.0))
+    d = robot_cfg["side_distance_mm"]
+    return all(x * c + y * s < d for c, s in _SIDE_NORMALS)
 
 
 def expand(doc: dict, source: str) -> list[Instance]:
