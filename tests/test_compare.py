@@ -65,7 +65,7 @@ def test_bad_compare_arguments(runs, tmp_path):
 
 
 def test_every_heading_counts_what_it_lists(runs):
-    proc = run_cli("compare", str(runs["base"]), str(runs["wrong"]), "--fail-on", "time")
+    proc = run_cli("compare", str(runs["base"]), str(runs["wrong"]), "--fail-on", "missing")  # nothing is missing: every regression is listed apart
     assert proc.returncode == 0, proc.stdout
     sections = proc.stdout.split("\n## ")[1:]
     counts = {}
