@@ -95,6 +95,8 @@ class CableRobot:
             raise ValueError("spring_rates: expected positive spring rates")
         if not (np.isfinite(self.max_extension) and self.max_extension > 0):
             raise ValueError("max_extension: expected a positive finite length")
+        # (V_i, e_i) once, for the batched methods (which run many times per motion)
+        object.__setattr__(self, "_frame", (self.vertices, self.side_directions))
 
     @classmethod
     def from_paper(cls) -> "CableRobot":
@@ -220,3 +222,172 @@ class CableRobot:
             f"forward kinetostatics: no equilibrium found from x_guess={x_guess} "
             f"(|F| = {np.linalg.norm(force):.3g} N)"
         )
+
+    def forward_continued(self, l: Any, x_start: Any, w: Any = (0.0, 0.0), tol: float = 1e-10,
+                          max_iter: int = 50) -> tuple[np.ndarray, np.ndarray]:
+        """Equilibria along a sampled slider motion l (M, 3, 2) by :meth:`forward` continued
+        from sample to sample: the first from ``x_start``, each later one from the last
+        equilibrium found. Returns ``(x (M, 2), converged (M,))``, NaN where none was found.
+        The sample-by-sample reference of :meth:`forward_path`.
+        """
+        l = _as_batch(l)
+        x = np.full((len(l), 2), np.nan)
+        converged = np.zeros(len(l), dtype=bool)
+        guess = _points(x_start, "x_start", 1)[0]
+        for m in range(len(l)):
+            try:
+                x[m] = guess = self.forward(l[m], guess, w, tol, max_iter)
+                converged[m] = True
+            except RuntimeError:
+                pass
+        return x, converged
+
+    # -- the same kinetostatics for M configurations at once ---------------------------
+    # Row m of every result is what the single-configuration method above gives for
+    # configuration m (the same operations, elementwise); the tests hold them equal.
+    def _cables_batch(self, l: np.ndarray, x_e: np.ndarray):
+        vertices, directions = self._frame
+        b = vertices + l[:, :, 1:2] * directions
+        return cable_state(
+            b[..., 0], b[..., 1], x_e[:, 0:1], x_e[:, 1:2], l[..., 0], l[..., 1],
+            self.rest_lengths, self.spring_rates, np.sqrt,
+        )
+
+    def extensions_batch(self, l: Any, x_e: Any) -> np.ndarray:
+        """delta_i = rho_i - l0_i (eqs. 3-4) of M configurations: l (M, 3, 2), x_e (M, 2) -> (M, 3), mm."""
+        l, x_e = _as_batch(l, x_e)
+        return self._cables_batch(l, x_e)[3]
+
+    def net_force_batch(self, l: Any, x_e: Any, w: Any = (0.0, 0.0)) -> np.ndarray:
+        """F = sum_i f_i u_i + w (eq. 1) of M configurations: l (M, 3, 2), x_e (M, 2) -> (M, 2), N."""
+        l, x_e = _as_batch(l, x_e)
+        return self._net_force_batch(l, x_e, _as_array(w, "w", (2,)))
+
+    def _net_force_batch(self, l: np.ndarray, x_e: np.ndarray, w: np.ndarray) -> np.ndarray:
+        _, ux, uy, _, f = self._cables_batch(l, x_e)
+        return np.column_stack([np.sum(f * ux, axis=1), np.sum(f * uy, axis=1)]) + w
+
+    def stiffness_batch(self, l: Any, x_e: Any) -> np.ndarray:
+        """K_x of eq. 6 of M configurations: l (M, 3, 2), x_e (M, 2) -> (M, 2, 2), N/mm."""
+        l, x_e = _as_batch(l, x_e)
+        return self._stiffness_batch(l, x_e)
+
+    def _stiffness_batch(self, l: np.ndarray, x_e: np.ndarray) -> np.ndarray:
+        d, ux, uy, _, f = self._cables_batch(l, x_e)
+        kxx, kxy, kyy = (e.sum(axis=1) for e in stiffness_entries(d, ux, uy, f, self.spring_rates))
+        return np.stack([np.column_stack([kxx, kxy]), np.column_stack([kxy, kyy])], axis=1)
+
+    def forward_batch(self, l: Any, x_guess: Any, w: Any = (0.0, 0.0), tol: float = 1e-10,
+                      max_iter: int = 50) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`forward` for M configurations at once: l (M, 3, 2), x_guess (M, 2) or (2,).
+
+        Each row runs the iteration of :meth:`forward` (Newton on eq. 1 with dF/dx_e = -K,
+        backtracking on |F|, the same tolerance), all rows advancing together. Returns
+        ``(x (M, 2), converged (M,))``; rows that did not converge are NaN.
+        """
+        l = _as_batch(l)
+        count = len(l)
+        x = _points(x_guess, "x_guess", count)
+        w = _as_array(w, "w", (2,))
+        force = self._net_force_batch(l, x, w)
+        norm = np.linalg.norm(force, axis=1)
+        failed = np.zeros(count, dtype=bool)
+        for _ in range(max_iter):
+            rows = np.flatnonzero((norm > tol) & ~failed)
+            if not rows.size:
+                break
+            step, singular = _solve_2x2(self._stiffness_batch(l[rows], x[rows]), force[rows])
+            failed[rows[singular]] = True
+            keep = ~singular
+            rows, step = rows[keep], step[keep]
+            alpha = np.ones(len(rows))
+            while rows.size:  # the line search of the rows that have not yet found a descent
+                trial = x[rows] + alpha[:, None] * step
+                trial_force = self._net_force_batch(l[rows], trial, w)
+                trial_norm = np.linalg.norm(trial_force, axis=1)
+                better = trial_norm < norm[rows]
+                done = rows[better]
+                x[done], force[done], norm[done] = trial[better], trial_force[better], trial_norm[better]
+                alpha = alpha[~better] * 0.5
+                rows, step = rows[~better], step[~better]
+                gave_up = alpha <= 1e-6
+                failed[rows[gave_up]] = True
+                rows, step, alpha = rows[~gave_up], step[~gave_up], alpha[~gave_up]
+        converged = norm <= tol
+        x[~converged] = np.nan
+        return x, converged
+
+    def forward_path(self, l: Any, x_start: Any, w: Any = (0.0, 0.0), tol: float = 1e-10,
+                     max_iter: int = 50) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`forward_continued` in two batches: equilibria (eq. 1) along a sampled
+        slider motion l (M, 3, 2), the first sample's found from ``x_start``.
+
+        The first batch finds every sample's equilibrium from the first sample's; the
+        second runs the continuation's own iteration, each sample's Newton started from
+        its predecessor's equilibrium (the first from ``x_start``), so that it stops where
+        the continuation stops (a result that took a step moves with its guess only to
+        second order). Where the guess already holds |F| <= tol the continuation takes no
+        step and keeps the predecessor's own result, and where the batch fails it starts
+        from the last equilibrium found: those samples are solved again, in order, by
+        :meth:`forward` from the continuation's guess. Returns ``(x (M, 2), converged (M,))``,
+        NaN where no equilibrium was found.
+        """
+        l = _as_batch(l)
+        x = np.full((len(l), 2), np.nan)
+        converged, idle = np.zeros(len(l), dtype=bool), np.zeros(len(l), dtype=bool)
+        start, w = _points(x_start, "x_start", 1)[0], _as_array(w, "w", (2,))
+        first, ok = self.forward_batch(l[:1], start, w, tol, max_iter)
+        if len(l) and ok[0]:
+            settled, found = self.forward_batch(l, first[0], w, tol, max_iter)
+            guesses = np.vstack([start, settled[:-1]])
+            rows = np.flatnonzero(np.concatenate([[True], found[:-1]]))
+            x[rows], converged[rows] = self.forward_batch(l[rows], guesses[rows], w, tol, max_iter)
+            idle[rows] = np.linalg.norm(self._net_force_batch(l[rows], guesses[rows], w), axis=1) <= tol
+        for m in np.flatnonzero(idle | ~converged):
+            found_before = np.flatnonzero(converged[:m])
+            guess = x[found_before[-1]] if found_before.size else start
+            try:
+                x[m] = self.forward(l[m], guess, w, tol, max_iter)
+                converged[m] = True
+            except RuntimeError:
+                x[m], converged[m] = np.nan, False
+        return x, converged
+
+
+def _as_float(value: Any, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: expected finite values")
+    return arr
+
+
+def _as_batch(l: Any, x_e: Any = None):
+    """Sliders (M, 3, 2) (a flat (M, 6) is read row by row) and, if given, points (M, 2)."""
+    l = _as_float(l, "l")
+    if l.ndim == 2 and l.shape[1] == 6:
+        l = l.reshape(-1, 3, 2)
+    if l.ndim != 3 or l.shape[1:] != (3, 2):
+        raise ValueError(f"l: expected shape (M, 3, 2), got {l.shape}")
+    return l if x_e is None else (l, _points(x_e, "x_e", len(l)))
+
+
+def _points(value: Any, name: str, count: int) -> np.ndarray:
+    """One point (2,) for every configuration, or one each (count, 2), as a new (count, 2) array."""
+    arr = _as_float(value, name)
+    if arr.shape not in ((2,), (count, 2)):
+        raise ValueError(f"{name}: expected shape (2,) or ({count}, 2), got {arr.shape}")
+    return np.array(np.broadcast_to(arr, (count, 2)))
+
+
+def _solve_2x2(K: np.ndarray, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """K^-1 F for a stack of 2 x 2 systems, with the rows whose K is singular flagged."""
+    try:
+        return np.linalg.solve(K, force[:, :, None])[:, :, 0], np.zeros(len(K), dtype=bool)
+    except np.linalg.LinAlgError:  # rare: solve row by row to find which
+        step, singular = np.zeros_like(force), np.zeros(len(K), dtype=bool)
+        for m in range(len(K)):
+            try:
+                step[m] = np.linalg.solve(K[m], force[m])
+            except np.linalg.LinAlgError:
+                singular[m] = True
+        return step, singular

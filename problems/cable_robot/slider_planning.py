@@ -358,21 +358,20 @@ def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
     w = np.asarray(d["external_force_N"], dtype=float)
     lo, hi = robot.slider_range
     tol = d["tolerances"]
-    residuals, index, axis_errors, stiffness, failed = [], [], [], [], 0
-    for l_flat, point, u in zip(l_path, points, tangents):
-        l = l_flat.reshape(3, 2)
-        eq = float(np.linalg.norm(robot.net_force(l, point, w)))
-        bound = float(max(0.0, np.max(lo - l), np.max(l - hi)))
-        delta = robot.extensions(l, point)
-        ext = float(max(0.0, np.max(d["extension_margin_mm"] - delta), np.max(delta - robot.max_extension)))
-        K = robot.stiffness(l, point)
-        m = single.stiffness_metrics(K, u)
-        ok = eq <= tol["equilibrium_N"] and bound <= tol["bounds_mm"] and ext <= tol["bounds_mm"] and m["lambda_min"] > 0
-        failed += not ok
-        residuals.append(max(eq, bound, ext))
-        index.append(m["max_stiffness_index"])
-        axis_errors.append(m["axis_error_deg"])
-        stiffness.append([K[0, 0], K[0, 1], K[1, 1]])
+    # every path point at once (the single-point checks of stiffness_shaping.verify)
+    l = l_path.reshape(-1, 3, 2)
+    eq = np.linalg.norm(robot.net_force_batch(l, points, w), axis=1)
+    bound = np.maximum(0.0, np.maximum(np.max(lo - l_path, axis=1), np.max(l_path - hi, axis=1)))
+    delta = robot.extensions_batch(l, points)
+    ext = np.maximum(0.0, np.maximum(np.max(d["extension_margin_mm"] - delta, axis=1),
+                                     np.max(delta - robot.max_extension, axis=1)))
+    K = robot.stiffness_batch(l, points)
+    m = single.stiffness_metrics_batch(K, tangents)
+    ok = (eq <= tol["equilibrium_N"]) & (bound <= tol["bounds_mm"]) & (ext <= tol["bounds_mm"]) & (m["lambda_min"] > 0)
+    failed = int(np.sum(~ok))
+    residuals = np.maximum(eq, np.maximum(bound, ext))
+    index, axis_errors = m["max_stiffness_index"], m["axis_error_deg"]
+    stiffness = K[:, [0, 0, 1], [0, 1, 1]]
     dt = time_step(instance)
     # from the initial sliders when the path starts there (their step is rate-limited too)
     from_initial = d["rate_limit_from_initial"] and formulation == "rate-limited"
@@ -381,7 +380,6 @@ def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
     step_limit = d["limits"]["max_velocity_mm_s"] * dt
     largest_step = float(steps.max()) if steps.size else 0.0
     step_violation = max(0.0, largest_step - step_limit)
-    index = np.asarray(index)
     metrics = {
         "points": d["point_count"],
         "failed_points": failed,
@@ -397,15 +395,15 @@ def verify(instance: Instance, formulation: str, x: np.ndarray) -> Verification:
         **waypoint_path_deviation(instance, l_path),
     }
     if d["objective"] == "directional":
-        metrics.update(turning_metrics(instance, np.asarray(axis_errors), dt))
+        metrics.update(turning_metrics(instance, axis_errors, dt))
     limited = formulation != "raw"
     verified = failed == 0 and (not limited or step_violation <= tol["bounds_mm"])
     objective = metrics["mean_max_stiffness_index"] if d["objective"] == "max_stiffness" else metrics["mean_axis_error_deg"]
     return Verification(
         verified=bool(verified), objective=objective,
-        primal_residual=max(max(residuals), step_violation if limited else 0.0),
+        primal_residual=max(float(residuals.max()), step_violation if limited else 0.0),
         metrics=metrics,
-        artifacts={"sliders": l_path, "times": dt * np.arange(len(l_path)), "stiffness": np.asarray(stiffness),
+        artifacts={"sliders": l_path, "times": dt * np.arange(len(l_path)), "stiffness": stiffness,
                    "points": points},
     )
 
@@ -445,20 +443,12 @@ def score_motion(instance: Instance, formulation: str, x: np.ndarray, trajectory
     """The sampled motion: duration, largest |velocity| and |acceleration| (the smoother's
     samples) and |jerk| (differences of the acceleration samples) against the limits, and
     the end-effector deviation from the path by forward kinetostatics at every sample
-    (continued from the previous sample)."""
+    (:meth:`CableRobot.forward_path`: continuation from the path's first point, batched)."""
     d = instance.data
-    robot = robot_of(instance)
-    w = d["external_force_N"]
-    guess = path_points(d["path"], d["point_count"])[0][0]
-    positions, failures = [], 0
-    for q in trajectory.position:
-        try:
-            guess = robot.forward(q.reshape(3, 2), guess, w)
-        except RuntimeError:
-            failures += 1
-            continue
-        positions.append(guess)
-    deviation = path_deviation(d["path"], np.asarray(positions)) if positions else np.array([math.nan])
+    start = path_points(d["path"], d["point_count"])[0][0]
+    positions, converged = robot_of(instance).forward_path(trajectory.position, start, d["external_force_N"])
+    failures, positions = int(np.sum(~converged)), positions[converged]
+    deviation = path_deviation(d["path"], positions) if len(positions) else np.array([math.nan])
     jerk = np.diff(trajectory.acceleration, axis=0) / np.diff(trajectory.t)[:, None]
     lim = d["limits"]
     return {
@@ -475,15 +465,9 @@ def score_motion(instance: Instance, formulation: str, x: np.ndarray, trajectory
 def waypoint_path_deviation(instance: Instance, l_path: np.ndarray) -> dict:
     """Deviation from the path at the waypoints themselves (rows without a smoother)."""
     d = instance.data
-    robot = robot_of(instance)
     points, _, _ = path_points(d["path"], d["point_count"])
-    positions = []
-    for l_flat, point in zip(l_path, points):
-        try:
-            positions.append(robot.forward(l_flat.reshape(3, 2), point, d["external_force_N"]))
-        except RuntimeError:
-            positions.append(np.array([math.nan, math.nan]))
-    deviation = path_deviation(d["path"], np.asarray(positions))
+    positions, _ = robot_of(instance).forward_batch(l_path, points, d["external_force_N"])  # NaN where none
+    deviation = path_deviation(d["path"], positions)
     return {"path_deviation_max_mm": float(np.nanmax(deviation)) if np.isfinite(deviation).any() else math.nan,
             "path_deviation_rms_mm": float(np.sqrt(np.nanmean(deviation**2))) if np.isfinite(deviation).any() else math.nan}
 

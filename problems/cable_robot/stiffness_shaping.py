@@ -381,6 +381,26 @@ def stiffness_metrics(K: np.ndarray, u: np.ndarray) -> dict:
     }
 
 
+def stiffness_metrics_batch(K: np.ndarray, u: np.ndarray) -> dict[str, np.ndarray]:
+    """:func:`stiffness_metrics` of a stack K (N, 2, 2) with directions u (N, 2): each
+    metric an array (N,)."""
+    eigenvalues, vectors = np.linalg.eigh(K)
+    lam_min, lam_max = eigenvalues[:, 0], eigenvalues[:, 1]
+    major = vectors[:, :, 1]
+    alignment = np.abs(major[:, 0] * u[:, 0] + major[:, 1] * u[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = np.where(lam_min > 0, lam_max / lam_min, np.inf)
+    return {
+        "lambda_min": lam_min,
+        "lambda_max": lam_max,
+        "kappa": kappa,
+        "max_stiffness_index": lam_min**2 * lam_max**2 / (lam_min**2 + lam_max**2),
+        "major_axis_deg": np.degrees(np.arctan2(major[:, 1], major[:, 0])) % 180.0,
+        "alignment": alignment,
+        "axis_error_deg": np.degrees(np.arcsin(np.minimum(1.0, alignment))),
+    }
+
+
 def criterion(instance: Instance, metrics: dict) -> float:
     """The paper's criterion: kappa (eq. 8), |v^T u| (eq. 9) or the eq. 10 index."""
     return metrics[{"isotropic": "kappa", "directional": "alignment",
@@ -519,24 +539,17 @@ def motion(instance: Instance, formulation: str, x: np.ndarray) -> PointToPoint:
 def score_motion(instance: Instance, formulation: str, x: np.ndarray, trajectory: SampledTrajectory) -> dict:
     """Duration and end-effector drift along the smoothed transition.
 
-    At every sample the end-effector position is found by forward kinetostatics
-    (continuation from the previous sample); the drift is its largest distance from
-    the straight segment between the start and goal equilibria.
+    At every sample the end-effector position is found by forward kinetostatics (eq. 1,
+    :meth:`CableRobot.forward_path`: the first sample from the asked point, the others
+    batched, as continuation from sample to sample would find them); the drift is its
+    largest distance from the straight segment between the start and goal equilibria.
     """
     robot = robot_of(instance)
-    w = instance.data["external_force_N"]
-    guess = np.asarray(instance.data["point_mm"], dtype=float)
-    positions = []
-    try:
-        start_guess = robot.forward(trajectory.position[0].reshape(3, 2), guess, w)
-        guess = start_guess
-        for q in trajectory.position:
-            guess = robot.forward(q.reshape(3, 2), guess, w)
-            positions.append(guess)
-    except RuntimeError:
+    positions, converged = robot.forward_path(trajectory.position, instance.data["point_mm"],
+                                              instance.data["external_force_N"])
+    if not converged.all():
         return {"motion_duration_s": trajectory.duration, "motion_drift_mm": math.nan,
                 "motion_forward_failures": 1}
-    positions = np.asarray(positions)
     a, b = positions[0], positions[-1]
     seg = b - a
     length2 = float(seg @ seg)
