@@ -1,6 +1,7 @@
 """Benchmark: stiffness shaping solve times over the workspace grid, and runner overhead.
 
     python -m ocsuite.benchmarks.bench_stiffness [--repeats 20] [--overhead-cases 200]
+    python -m ocsuite.benchmarks.bench_stiffness --verification [--rounds 3] [--repeats 20]
 
 1. Per backend: one parametric solver built once for the maximum-stiffness
    formulation (eq. 10), one untimed warm-up per grid point, then ``--repeats`` timed
@@ -9,6 +10,13 @@
 2. Runner overhead per case: the local executor runs ``--overhead-cases`` cases of
    the fastest backend on one worker; overhead = time from dispatch to the stored row,
    minus the worker's own time for the case (build, solve, verification).
+
+With ``--verification``, instead: the time a worker spends after the solve of each
+``smoke`` stiffness case with Ruckig (``verify`` plus ``score_motion`` of the smoothed
+transition; each answer solved and smoothed once, beforehand), with the batched forward
+kinetostatics and with the sample-by-sample reference (``CableRobot.forward_continued``),
+``--repeats`` times per case and path in each of ``--rounds`` rounds; per path the median
+and min per case, given as min-max over the rounds.
 
 BLAS/OpenMP threads are pinned to 1 before numpy loads.
 """
@@ -21,10 +29,12 @@ for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_name] = "1"
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
 import statistics  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
+from unittest import mock  # noqa: E402
 
 from ocsuite import solvers  # noqa: E402
 from ocsuite.benchmarks.runner import c_output_to, run_local  # noqa: E402
@@ -33,6 +43,7 @@ from ocsuite.solvers.base import SUCCESS_STATUSES  # noqa: E402
 from ocsuite.benchmarks.store import Instances, RunStore  # noqa: E402
 from ocsuite.benchmarks.suite import case_id  # noqa: E402
 from ocsuite.problems.cable_robot import stiffness_shaping as ss  # noqa: E402
+from ocsuite.problems.cable_robot.model import CableRobot  # noqa: E402
 from ocsuite.problems.instances import bundled_file, load_instance_file  # noqa: E402
 
 FORMULATION = "eq10"
@@ -78,12 +89,65 @@ def runner_overhead(backend: str, grid, cases: int) -> list[float]:
     return stats.overhead_s[len(grid):]  # the first pass includes forkserver and worker start
 
 
+def smoothed_cases() -> list[tuple]:
+    """(instance, formulation, answer, Ruckig trajectory) of the smoke suite's stiffness
+    cases with a motion (``centre-*``, ``directional-*``), solved by Ipopt."""
+    backend, ruckig = solvers.get_backend("casadi-ipopt"), solvers.smoother_registry()["ruckig"]
+    cases = []
+    for inst in load_instance_file(bundled_file("stiffness_shaping.toml")):
+        if inst.name.startswith(("centre-", "directional-")):
+            formulation = ss.formulations(inst)[0]
+            x = backend.build(ss.build(inst, formulation), "default").solve(ss.data(inst, formulation)).x
+            cases.append((inst, formulation, x, ruckig.smooth(ss.motion(inst, formulation, x))))
+    return cases
+
+
+def time_verification(cases: list[tuple], repeats: int, reference: bool) -> tuple[float, float]:
+    """verify + score_motion, ``repeats`` times per case: the mean over the cases of each
+    case's median and of its min."""
+    patch = mock.patch.object(CableRobot, "forward_path", CableRobot.forward_continued) if reference else contextlib.nullcontext()
+    out = []
+    with patch:
+        for inst, formulation, x, trajectory in cases:
+            times = []
+            for _ in range(repeats):
+                t = time.perf_counter()
+                ss.verify(inst, formulation, x)
+                ss.score_motion(inst, formulation, x, trajectory)
+                times.append(time.perf_counter() - t)
+            out.append((statistics.median(times), min(times)))
+    return statistics.fmean(m for m, _ in out), statistics.fmean(m for _, m in out)
+
+
+def verification_benchmark(rounds: int, repeats: int) -> None:
+    with c_output_to(os.devnull):
+        cases = smoothed_cases()
+    samples = sum(len(c[3].t) for c in cases)
+    print(f"stiffness verification + Ruckig scoring: {len(cases)} smoke cases ({samples // len(cases)} samples on average), "
+          f"{repeats} repeats per case, {rounds} rounds, threads pinned to 1")
+    results = {"sample by sample": [], "batched": []}
+    for k in range(rounds):  # the order alternates, so that neither path always runs first
+        for reference in ((True, False) if k % 2 == 0 else (False, True)):
+            results["sample by sample" if reference else "batched"].append(time_verification(cases, repeats, reference))
+    print(f"{'forward kinetostatics':22s} {'median ms per case':>20s} {'min ms per case':>18s}   (min-max over the rounds)")
+    for name, values in results.items():
+        medians, mins = [v[0] * 1e3 for v in values], [v[1] * 1e3 for v in values]
+        print(f"{name:22s} {min(medians):9.2f}-{max(medians):<9.2f} {min(mins):8.2f}-{max(mins):<8.2f}")
+    (before, _), (after, _) = (min(v) for v in results.values())
+    print(f"speed-up (best round's median): {before / after:.1f}x")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--overhead-cases", type=int, default=200)
     parser.add_argument("--backend", action="append", help="backends to time (default: every available NLP backend)")
+    parser.add_argument("--verification", action="store_true", help="time verification and Ruckig scoring instead")
+    parser.add_argument("--rounds", type=int, default=3, help="rounds of --verification")
     args = parser.parse_args()
+    if args.verification:
+        verification_benchmark(args.rounds, args.repeats)
+        return
     grid = grid_instances()
     names = args.backend or sorted(n for n, b in solvers.backends().items() if "nlp" in b.kinds and b.available())
     print(f"maximum stiffness (eq. 10), {len(grid)} grid points, {args.repeats} timed solves per point, threads pinned to 1")
