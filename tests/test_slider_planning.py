@@ -101,6 +101,52 @@ def test_fatrop_answer_checked_by_the_model(plans):
     assert check.objective == pytest.approx(reference.objective, rel=1e-4)
 
 
+def _stage_windows(inst):
+    """Columns (start, end) of stage k's variables (x_k, u_k) and of x_{k+1}: 12 + 6 a stage."""
+    count = inst.data["point_count"]
+    return [(18 * k, 18 * k + 18 if k < count - 1 else 18 * k + 12) for k in range(count)]
+
+
+def test_transcription_jacobian_is_a_staircase_in_stage_order(plans):
+    """The structure fatrop and hpipm rely on: per stage, 12 gap-closing rows x_{k+1} -
+    F(x_k, u_k) (coefficient +1 on x_{k+1}, nothing of a later stage), then 5 path rows on
+    x_k alone; no row reaches back to an earlier stage (nothing closes the circle)."""
+    import casadi as ca
+
+    inst = plans["circle-36"]
+    nlp = sp.build(inst, "transcription")
+    jac = ca.Function("j", [nlp.x, nlp.p], [ca.jacobian(nlp.g, nlp.x)])
+    J = np.asarray(jac(np.zeros(nlp.x.numel()), sp.data(inst, "transcription").p))
+    sparsity = ca.jacobian(nlp.g, nlp.x).sparsity()
+    rows = [set() for _ in range(sparsity.size1())]
+    for r, c in zip(*sparsity.get_triplet()):
+        rows[r].add(c)
+    windows, r = _stage_windows(inst), 0
+    for k, (start, end) in enumerate(windows):
+        if k < len(windows) - 1:
+            for i in range(12):  # gap-closing: x_k, u_k and exactly one entry of x_{k+1}
+                assert min(rows[r]) >= start and max(rows[r]) == end + i and J[r, end + i] == 1.0
+                r += 1
+        for _ in range(5):  # equilibrium (2), extensions (3): stage k's sliders only
+            assert rows[r] and min(rows[r]) >= start and max(rows[r]) < start + 6
+            r += 1
+    assert r == sparsity.size1() and nlp.kind == "ocp"
+
+
+@pytest.mark.skipif(not solvers.get_backend("casadi-fatrop").available(), reason="fatrop not in this CasADi")
+def test_fatrop_detects_one_stage_per_path_point(plans):
+    from ocsuite.solvers.casadi_nlp import PROFILES, CasadiSolver
+
+    inst = plans["circle-36"]
+    options = {**PROFILES["default"].options["fatrop"], "fatrop.max_iter": 1}
+    built = CasadiSolver("fatrop", "fatrop", sp.build(inst, "transcription"), options)
+    built.solve(sp.data(inst, "transcription"))
+    stats = built.solver.stats()
+    assert stats["N"] == 35
+    assert list(stats["nx"]) == [12] * 36 and list(stats["nu"]) == [6] * 35 + [0]
+    assert list(stats["ng"]) == [5] * 36
+
+
 def test_unreachable_points_are_counted_not_fatal(plans):
     base = plans["circle-36"]
     wide = dataclasses.replace(base, data={**base.data, "path": {**base.data["path"], "radius_mm": 200.0}})

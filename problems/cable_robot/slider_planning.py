@@ -26,10 +26,17 @@ Formulations:
   With ``rate_limit_from_initial`` the initial sliders hold the path's first point (the
   robot at rest there, as at the left of Fig. 6) and the first point too lies within
   V_max dt of them, so the path itself must turn the initial ellipse (sequences only).
-- ``transcription``: one NLP over the whole path (kind ``ocp``): stage states (l_k, v_k),
-  controls a_k, l_{k+1} = l_k + dt v_k, v_{k+1} = v_k + dt a_k, |v| <= V_max,
-  |a| <= A_max, every point's equilibrium and extension limits as path constraints;
-  it maximises the mean criterion along the path.
+- ``transcription``: one NLP over the whole path (kind ``ocp``): stage states (l_k, s_k),
+  controls c_k, l_{k+1} = l_k + s_k, s_{k+1} = s_k + c_k, |s| <= V_max dt (eq. 11),
+  |c| <= A_max dt^2, every point's equilibrium and extension limits (eq. 7) as path
+  constraints; it maximises the mean criterion along the path. s_k = dt v_k and
+  c_k = dt^2 a_k are the velocity and acceleration in mm a step: the same optimum as in
+  mm/s, with unit coefficients in the dynamics and variables of like size at every dt.
+  Variables are ordered stage by stage, (l_k, s_k, c_k), and so are the constraints: the
+  gap-closing dynamics x_{k+1} - F(x_k, u_k) first, then point k's path constraints.
+  Nothing couples two stages but the dynamics (the circle is not closed, the first point
+  is free, ``p`` only holds data), so fatrop's and hpipm's structure detection find
+  N = count - 1 stages of 12 states, 6 controls and 5 path constraints.
 
 Smoothing must not filter joint trajectories blindly (Section IV-A): the smoothers
 retime (TOPP-RA) or follow (Ruckig) the slider waypoints, and the end-effector path
@@ -54,7 +61,7 @@ from ocsuite.problems.instances import Instance, file_schema, key_path, merged_i
 
 NAME = "slider_planning"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
-FORMULATION_VERSION = 3
+FORMULATION_VERSION = 4
 MOTION_KIND = "path"
 FORMULATIONS = ("raw", "rate-limited", "transcription")
 OBJECTIVES = {"max_stiffness": ("eq10", "max"), "directional": ("squared", "min")}
@@ -230,25 +237,26 @@ def _transcription(instance: Instance, robot: CableRobot, criterion: str, key: s
     lo, hi = robot.slider_range
     margin, ext_max = d["extension_margin_mm"], robot.max_extension
     p = ca.SX.sym("p", 9 * count)  # per point: x_e (2), w (2), u (2), fixed l_i2 (3)
+    step_max, accel_max = v_max * dt, a_max * dt * dt  # mm a step
     x, lbx, ubx, g, lbg, ubg = [], [], [], [], [], []
     objective = 0
-    states = [(ca.SX.sym(f"l{k}", n), ca.SX.sym(f"v{k}", n)) for k in range(count)]
-    for k, (l, v) in enumerate(states):
-        x += [l, v]
-        lbx += [lo] * n + [-v_max] * n
-        ubx += [hi] * n + [v_max] * n
+    states = [(ca.SX.sym(f"l{k}", n), ca.SX.sym(f"s{k}", n)) for k in range(count)]
+    for k, (l, s) in enumerate(states):
+        x += [l, s]
+        lbx += [lo] * n + [-step_max] * n
+        ubx += [hi] * n + [step_max] * n
         pk = p[9 * k: 9 * (k + 1)]
         l1 = l[0::2] if n == 6 else l
         l2 = l[1::2] if n == 6 else pk[6:9]
         term, equilibrium, delta = single.point_terms(robot, l1, l2, pk[0:2], pk[2:4], pk[4:6], criterion)
         objective += term / count
         if k < count - 1:
-            a = ca.SX.sym(f"a{k}", n)
-            x.append(a)
-            lbx += [-a_max] * n
-            ubx += [a_max] * n
-            l_next, v_next = states[k + 1]
-            g += [l_next - (l + dt * v), v_next - (v + dt * a)]
+            c = ca.SX.sym(f"c{k}", n)
+            x.append(c)
+            lbx += [-accel_max] * n
+            ubx += [accel_max] * n
+            l_next, s_next = states[k + 1]
+            g += [l_next - (l + s), s_next - (s + c)]  # gap-closing, x_{k+1} - F(x_k, u_k)
             lbg += [0.0] * (2 * n)
             ubg += [0.0] * (2 * n)
         g += [equilibrium, delta]
