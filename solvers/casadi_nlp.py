@@ -29,11 +29,21 @@ _QRSQP_COMMON = {"qpsol_options": {"print_iter": False, "print_header": False, "
                  "print_header": False, "print_iteration": False, "error_on_fail": False}
 _BONMIN_COMMON = {"bonmin.print_level": 0, "bonmin.bb_log_level": 0, "bonmin.nlp_log_level": 0,
                   "bonmin.sb": "yes"}
-_FATROP_COMMON = {"structure_detection": "auto", "fatrop.print_level": 0}
-# hpipm needs a convex QP: the indefinite Hessian of eq. 10 is made convex by reflecting
-# its negative eigenvalues
+# fatrop and hpipm read the stage structure (N, nx, nu, ng) off the sparsity of the
+# constraint Jacobian (structure_detection "auto"; hpipm when N, nx, nu, ng are not given):
+# the formulation orders variables (x_k, u_k) and constraints (gap-closing x_{k+1} -
+# F(x_k, u_k), then stage k's path constraints) stage by stage, and the ``equality`` flags
+# tell fatrop which rows may close a gap. mu_linear_decrease_factor 0.1 (default 0.2): on
+# the planning transcription the monotone barrier update then reaches mu_min in fewer
+# iterations (at 360 points 34 instead of 45)
+_FATROP_COMMON = {"structure_detection": "auto", "fatrop.print_level": 0,
+                  "fatrop.mu_linear_decrease_factor": 0.1}
+# hpipm needs a convex QP: the negative eigenvalues of each diagonal block of the
+# indefinite Hessian of eq. 10 are clipped (the blocks keep the stage structure).
+# eigen-reflect converged linearly (69 SQP iterations at 36 points, max_iter at 360);
+# clipped, 46 and 226
 _HPIPM_COMMON = {"qpsol": "hpipm", "qpsol_options": {"error_on_fail": False},
-                 "convexify_strategy": "eigen-reflect", "max_iter": 300, "print_header": False,
+                 "convexify_strategy": "eigen-clip", "max_iter": 500, "print_header": False,
                  "print_iteration": False, "print_status": False, "error_on_fail": False}
 # settings profile -> nlpsol options per plugin, and the verification tolerance the
 # profile is judged at (a factor on the instance file's): the one place options are mapped
