@@ -61,6 +61,12 @@ class Case:
         worker in plan order and are never split between workers or shards."""
         return (self.problem, self.source, self.formulation, self.backend, self.settings)
 
+    @property
+    def batch(self) -> tuple:
+        """The case without its repeat: a worker runs the repeats of a batch together,
+        their solves timed back to back (:func:`benchmarks.worker.run_repeats`)."""
+        return (*self.group, self.instance, self.smoother)
+
     def to_dict(self) -> dict:
         return asdict(self)
 

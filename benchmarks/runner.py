@@ -3,8 +3,13 @@
 A worker that does not answer within the case's ``timeout_s`` is killed and replaced
 (row status ``timeout``); a worker that dies (a segfault, an abort) gives a
 ``crashed`` row; the run goes on either way. Cases that share a built solver are
-one solver group (:func:`benchmarks.worker.group_key`): a group runs on one worker in
-plan order, so build and warm-up happen once per group.
+one solver group (``Case.group``): a group runs on one worker in plan order, so build
+and warm-up happen once per group. A worker gets the repeats of a case together
+(``Case.batch``), times their solves back to back and sends each row when it is
+verified. It marks in shared memory which repeat it is on and since when: the time
+limit applies to each repeat's solve (the first's with the build and warm-up) and to
+each repeat's verification, and a crash or timeout costs the row of the repeat it
+happened in; the case's other repeats without a row go back to the front of the queue.
 
 SIGINT and SIGTERM are the run's alone (:func:`interruptible`): workers ignore them, so
 that a Ctrl-C, which the terminal sends to every process of the group, does not turn
@@ -59,13 +64,16 @@ def c_output_to(path: str):
         os.close(saved[1])
 
 
-def _worker_main(conn, plugins: list[str], output_path: str | None) -> None:
+def _worker_main(conn, plugins: list[str], output_path: str | None, progress) -> None:
     for signum in STOP_SIGNALS:
         signal.signal(signum, signal.SIG_IGN)
     if output_path:
         redirect_c_output(output_path)
     from ocsuite import solvers
-    from ocsuite.benchmarks.worker import Cache, run_case
+    from ocsuite.benchmarks.worker import Cache, run_repeats
+
+    def mark(index: int) -> None:
+        progress[0], progress[1] = index, time.monotonic()
 
     solvers.load_plugins(plugins)
     cache = Cache()
@@ -76,23 +84,40 @@ def _worker_main(conn, plugins: list[str], output_path: str | None) -> None:
             return
         if message is None:
             return
-        case, instance = message
-        conn.send(run_case(case, instance, cache))
+        cases, instance = message
+        run_repeats(cases, instance, cache, mark, conn.send)
 
 
 class _Worker:
     def __init__(self, ctx, plugins: list[str], output_path: str | None):
         self.conn, child = ctx.Pipe()
-        self.process = ctx.Process(target=_worker_main, args=(child, plugins, output_path), daemon=True)
+        # (position in the batch of the repeat being worked on, time.monotonic() when its step began)
+        self.progress = ctx.Array("d", 2, lock=False)
+        self.process = ctx.Process(target=_worker_main, args=(child, plugins, output_path, self.progress), daemon=True)
         self.process.start()
         child.close()
-        self.case: Case | None = None
+        self.batch: list[Case] = []     # the repeats sent
+        self.waiting: list[Case] = []   # those without a row yet
         self.sent_at = 0.0
+        self.spent = 0.0                # the wall_time_s of the rows received
         self.key: tuple | None = None
 
-    def send(self, case: Case, instances: Instances) -> None:
-        self.case, self.sent_at, self.key = case, time.perf_counter(), case.group
-        self.conn.send((case, instances.of(case)))
+    def send(self, batch: list[Case], instances: Instances) -> None:
+        self.batch, self.waiting, self.key, self.spent = batch, list(batch), batch[0].group, 0.0
+        self.sent_at = self.progress[1] = time.monotonic()
+        self.progress[0] = 0
+        self.conn.send((batch, instances.of(batch[0])))
+
+    def step_started(self) -> float:
+        return max(self.sent_at, self.progress[1])
+
+    def deadline(self) -> float:
+        return self.step_started() + self.waiting[0].timeout_s
+
+    def at_fault(self) -> Case:
+        """The repeat whose step the worker was in (the first without a row from there on)."""
+        index = int(self.progress[0])
+        return next((c for c in self.batch[index:] if c in self.waiting), self.waiting[0])
 
     def kill(self) -> None:
         if self.process.is_alive():
@@ -199,20 +224,30 @@ class CaseQueue:
     def __bool__(self) -> bool:
         return bool(self.groups)
 
-    def take(self, own: tuple | None, held: set) -> Case | None:
-        """The next case of the worker's own group, else the first case of a group that no
-        other worker holds; None when every group left is held by another worker."""
+    def take(self, own: tuple | None, held: set) -> list[Case]:
+        """The next case of the worker's own group, else of the first group that no other
+        worker holds, with its repeats (the following cases of equal ``Case.batch``); empty
+        when every group left is held by another worker."""
         if own in self.groups:
             key = own
         else:
             key = next((k for k in self.groups if k not in held), None)
             if key is None:
-                return None
+                return []
         group = self.groups[key]
-        case = group.popleft()
+        batch = [group.popleft()]
+        while group and group[0].batch == batch[0].batch:
+            batch.append(group.popleft())
         if not group:
             del self.groups[key]
-        return case
+        return batch
+
+    def put_back(self, cases: list[Case]) -> None:
+        """Cases of one group that a dead worker left without a row: first in line again."""
+        if cases:
+            key = cases[0].group
+            self.groups.setdefault(key, deque()).extendleft(reversed(cases))
+            self.groups.move_to_end(key, last=False)
 
 
 def _context():
@@ -235,57 +270,61 @@ def run_local(cases: list[Case], store: RunStore, instances: Instances, jobs: in
     queue = CaseQueue(cases)
     workers = [_Worker(ctx, plugins, output) for _ in range(max(1, min(jobs, len(cases))))]
 
-    def finish(worker: _Worker, row: Row) -> None:
-        elapsed = time.perf_counter() - worker.sent_at
-        if row.status not in ("timeout", "crashed"):
-            stats.overhead_s.append(elapsed - row.wall_time_s)
-        worker.case = None
+    def finish(worker: _Worker, row: Row, lost: bool = False) -> None:
+        worker.waiting = [c for c in worker.waiting if c.case_id != row.case_id]
+        if lost:  # the worker is gone: the case's other repeats without a row run again
+            queue.put_back(worker.waiting)
+            worker.waiting = []
+        else:
+            worker.spent += row.wall_time_s
+            if not worker.waiting:  # the runner's time for the batch beyond the worker's, per row
+                overhead = (time.monotonic() - worker.sent_at - worker.spent) / len(worker.batch)
+                stats.overhead_s += [overhead] * len(worker.batch)
         stats.record(row, store, progress)
 
     def failed_row(worker: _Worker, status: str, message: str) -> Row:
-        row = Row.for_case(worker.case)
+        row = Row.for_case(worker.at_fault())
         row.status, row.message = status, message
-        row.finish(time.perf_counter() - worker.sent_at)
+        row.finish(time.monotonic() - worker.step_started())
         return row
 
     try:
-        while queue or any(w.case is not None for w in workers):
+        while queue or any(w.waiting for w in workers):
             for worker in workers:
-                if worker.case is None and queue:
+                if not worker.waiting and queue:
                     held = {w.key for w in workers if w is not worker}
-                    case = queue.take(worker.key, held)
-                    if case is not None:
-                        worker.send(case, instances)
-            busy = [w for w in workers if w.case is not None]
-            now = time.perf_counter()
-            deadline = min(w.sent_at + w.case.timeout_s for w in busy)
+                    batch = queue.take(worker.key, held)
+                    if batch:
+                        worker.send(batch, instances)
+            busy = [w for w in workers if w.waiting]
+            deadline = min(w.deadline() for w in busy)
             ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy],
-                         timeout=max(0.0, deadline - now))
+                         timeout=max(0.0, deadline - time.monotonic()))
             for index, worker in enumerate(workers):
-                if worker.case is None:
+                if not worker.waiting:
                     continue
-                if worker.conn in ready:
-                    try:
-                        row = worker.conn.recv()
-                    except (EOFError, OSError):
-                        row = None
-                    if row is not None:
-                        finish(worker, row)
-                        continue
+                try:
+                    while worker.waiting and worker.conn.poll():
+                        finish(worker, worker.conn.recv())
+                except (EOFError, OSError):
+                    pass
+                if not worker.waiting:
+                    continue
                 if worker.process.sentinel in ready or not worker.process.is_alive():
                     worker.process.join(1)
                     code = worker.process.exitcode
                     row = failed_row(worker, "crashed", f"worker process died (exit code {code})")
-                elif time.perf_counter() >= worker.sent_at + worker.case.timeout_s:
-                    row = failed_row(worker, "timeout", f"no answer within {worker.case.timeout_s:g} s; worker killed")
+                elif time.monotonic() >= worker.deadline():
+                    timeout = worker.waiting[0].timeout_s
+                    row = failed_row(worker, "timeout", f"no answer within {timeout:g} s; worker killed")
                 else:
                     continue
                 worker.kill()
-                finish(worker, row)
+                finish(worker, row, lost=True)
                 workers[index] = _Worker(ctx, plugins, output)
     finally:
         for worker in workers:
-            if worker.case is None:
+            if not worker.waiting:
                 worker.stop()
             else:
                 worker.kill()

@@ -3,9 +3,12 @@
 ``cases.json`` holds the planned matrix: the instance files it reads (name, path and
 SHA-256) and the cases, each referring to its instance by file and name. ``rows.jsonl``
 gets one line per finished case, flushed as soon as the case ends, so
-a run killed at any moment keeps every finished case; ``results.parquet`` and
-``results.csv`` are rewritten atomically from it (at most once a second while the
-run goes, and at the end). ``cases.json`` holds the planned matrix so that
+a run killed at any moment keeps every finished case: it is the record, appended to
+and never rewritten while the run goes (a row costs the same at the end of a long run
+as at its start). ``results.parquet`` and ``results.csv`` are written from it once,
+atomically, when the run ends, is interrupted or a resumed run ends; a run killed
+outright has none until ``--resume`` finishes it, and the readers (report, compare,
+merge) read ``rows.jsonl``. ``cases.json`` holds the planned matrix so that
 ``--resume`` runs exactly the missing cases, and ``run.json`` the environment. One
 process at a time writes a run directory (:mod:`benchmarks.lock`). ``--resume`` moves
 every line of ``rows.jsonl`` that is not a row of a planned case (a line cut off by a
@@ -17,7 +20,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import time
 from pathlib import Path
 
 import pandas as pd
@@ -107,7 +109,6 @@ class RunStore:
         self.quarantine_path = self.dir / "rows.quarantine.jsonl"
         self.warnings: list[str] = []
         self._fh = None
-        self._last_snapshot = 0.0
         self._rows: list[dict] = []
 
     # -- creation and reopening ---------------------------------------------------------
@@ -276,12 +277,9 @@ class RunStore:
         self._fh.write(json.dumps(clean, default=_json_default) + "\n")
         self._fh.flush()
         self._rows.append(clean)
-        if time.monotonic() - self._last_snapshot > 1.0:
-            self.snapshot()
 
-    def snapshot(self) -> None:
-        """Rewrite results.parquet and results.csv from every row so far (atomically)."""
-        self._last_snapshot = time.monotonic()
+    def write_tables(self) -> None:
+        """Write results.parquet and results.csv from every row so far (atomically)."""
         if not self._rows:
             return
         frame = rows_to_frame(self._rows)
@@ -292,10 +290,11 @@ class RunStore:
             os.replace(tmp, self.dir / name)
 
     def close(self) -> None:
+        """Close rows.jsonl and write the tables: at the end of a run, finished or interrupted."""
         if self._fh is not None:
             self._fh.close()
             self._fh = None
-        self.snapshot()
+        self.write_tables()
 
     def release(self) -> None:
         """Let another process write the run directory (this one otherwise holds it until it exits)."""

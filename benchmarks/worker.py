@@ -1,5 +1,6 @@
-"""One case, from its description to its row: build (timed), warm up (untimed),
-solve (timed), verify with the problem's model, smooth (timed) and score the motion.
+"""One case, from its description to its rows: build (timed), warm up (untimed), the
+timed repeats back to back, then each repeat's answer verified with the problem's model,
+smoothed (timed) and its motion scored.
 
 Runs inside a worker process. Cases come in solver groups (``Case.group``): a
 worker runs a whole group in plan order and builds its solvers once, at the group's
@@ -7,15 +8,22 @@ first case; a new group starts from fresh solvers. So the solves a built solver 
 and the rows, are the same whatever the executor, the worker count or the shard.
 Built formulations (pure, stateless) are kept for the life of the worker.
 
+A worker gets the repeats of a case together (``Case.batch``) and times them one after
+the other, with nothing in between: verifying and scoring an answer between two solves
+would leave the caches cold for the next one (sub-millisecond solves then time up to
+three times slower than in a loop). Every repeat's answer is kept and verified after the
+last solve, and each repeat is still its own row.
+
 A warm-started backend (``Backend.warm_start``) solves each case once, untimed, before
-the timed solve, so that every repeat of a case starts from the state the case's own
-solve leaves; a cold backend's solves are independent and need no such solve.
+its timed repeats, so that every repeat starts from the state the case's own solve
+leaves; a cold backend's solves are independent and need no such solve.
 """
 
 from __future__ import annotations
 
 import time
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Callable
 
 import numpy as np
 
@@ -23,6 +31,7 @@ from ocsuite import solvers
 from ocsuite.benchmarks.records import Case, Row
 from ocsuite.problems import get_problem
 from ocsuite.problems.instances import Instance
+from ocsuite.solvers.base import SolveResult
 
 MAX_STORED_SAMPLES = 1000  # of a smoothed trajectory kept for the figures (scores use every sample)
 
@@ -63,46 +72,115 @@ def scaled_tolerances(instance: Instance, scale: float) -> Instance:
     return Instance(instance.problem, instance.name, data, instance.source)
 
 
+def _ignore(_value: Any) -> None:
+    pass
+
+
+@dataclass
+class _Setup:
+    """What the repeats of a case share: the built solver and the solve's data."""
+
+    problem: Any
+    smoother: Any
+    solver: Any
+    data: Any
+    judged: Instance  # the instance at the settings profile's tolerances
+    shapes_reference: bool
+
+
 def run_case(case: Case, instance: Instance, cache: Cache) -> Row:
-    started = time.perf_counter()
-    row = Row.for_case(case)
+    """One case of one repeat."""
+    return run_repeats([case], instance, cache)[0]
+
+
+def run_repeats(cases: list[Case], instance: Instance, cache: Cache,
+                mark: Callable[[int], None] = _ignore, deliver: Callable[[Row], None] = _ignore) -> list[Row]:
+    """The repeats of one case (equal ``Case.batch``, in order): set up once, the timed
+    solves back to back, then each answer verified and scored; ``deliver`` gets each row
+    as soon as it is finished. ``mark(k)`` says that the k-th repeat's step begins (its
+    solve, with the setup for the first; later its verification), so that a runner can
+    time each step out and charge a crash to the repeat it happened in.
+
+    A row's ``wall_time_s`` is its share of the worker's time: its own solve and
+    verification, and for the first repeat the setup (build, warm-up)."""
+    rows = [Row.for_case(case) for case in cases]
+    spent = [0.0] * len(rows)
+    last = time.perf_counter()
+    mark(0)
+    setup: _Setup | None = None
     try:
-        _run(case, instance, cache, row)
-    except Exception as err:  # a failing backend or model costs this row only
-        row.status = "error"
-        row.message = _first_line(err)
-    row.finish(time.perf_counter() - started)
-    return row
+        setup = _prepare(cases[0], instance, cache, rows)
+    except Exception as err:  # a failing backend or model costs the case's rows only
+        for row in rows:
+            row.status, row.message = "error", _first_line(err)
+    results: list[SolveResult | None] = [None] * len(rows)
+    if setup is not None:
+        solver, data = setup.solver, setup.data
+        reset = getattr(solver, "reset", None)  # optional: see ocsuite.solvers.base.BuiltSolver
+        for k, row in enumerate(rows):
+            if k:
+                mark(k)
+            try:
+                if reset is not None:
+                    reset()
+                t = time.perf_counter()
+                results[k] = solver.solve(data)
+                done = time.perf_counter()
+                row.solve_time_s = done - t
+            except Exception as err:
+                done = time.perf_counter()
+                row.status, row.message = "error", _first_line(err)
+            spent[k] += done - last
+            last = done
+    for k, (case, row, result) in enumerate(zip(cases, rows, results)):
+        mark(k)
+        if setup is not None and result is not None:
+            try:
+                _judge(setup, case, instance, row, result)
+            except Exception as err:
+                row.status, row.message = "error", _first_line(err)
+        row.finish(spent[k] + time.perf_counter() - last)
+        deliver(row)
+        last = time.perf_counter()  # sending the row is the runner's time, not the row's
+    return rows
 
 
-def _run(case: Case, instance: Instance, cache: Cache, row: Row) -> None:
+def _prepare(case: Case, instance: Instance, cache: Cache, rows: list[Row]) -> _Setup | None:
+    """The solver (built and warmed up at the group's first case that needs it) and the
+    data of a case; None when the rows are already final (unavailable, skipped)."""
     backend = solvers.backends().get(case.backend)
     smoother = solvers.smoother_registry().get(case.smoother)
+
+    def every(**fields) -> None:
+        for row in rows:
+            for name, value in fields.items():
+                setattr(row, name, value)
+
     if backend is None or not backend.available():
-        row.status, row.message = "unavailable", f"backend {case.backend!r} is not installed here"
-        return
+        every(status="unavailable", message=f"backend {case.backend!r} is not installed here")
+        return None
     if smoother is None or not smoother.available():
-        row.status, row.message = "unavailable", f"smoother {case.smoother!r} is not installed here"
-        return
+        every(status="unavailable", message=f"smoother {case.smoother!r} is not installed here")
+        return None
     problem = get_problem(case.problem)
     cache.enter(case)
-    row.objective_sense = problem.objective_sense(instance)
-    row.warm_start = backend.warm_start
-    scale = row.tolerance_scale = backend.tolerance_scale(case.settings)
+    scale = backend.tolerance_scale(case.settings)
+    every(objective_sense=problem.objective_sense(instance), warm_start=backend.warm_start, tolerance_scale=scale)
     formulation_name = case.formulation
 
     form_key = problem.formulation_key(instance, formulation_name)
     shapes_reference = problem.smooths == "reference"
     data = problem.data(instance, formulation_name)
     if shapes_reference and smoother.name != "none":
-        # the smoother shapes the reference the controller follows, before the loop runs
+        # the smoother shapes the reference the controller follows, before the loop runs;
+        # the repeats share it, and each row records the one smoothing
         reference_motion = problem.reference_motion(instance)
         if reference_motion is None:
-            row.status, row.message = "skipped", "smoother: this instance has no reference to shape"
-            return
+            every(status="skipped", message="smoother: this instance has no reference to shape")
+            return None
         t = time.perf_counter()
         reference = smoother.smooth(reference_motion)
-        row.smooth_time_s = time.perf_counter() - t
+        every(smooth_time_s=time.perf_counter() - t)
         data = problem.data(instance, formulation_name, reference)
     solver = cache.solvers.get(form_key)
     if solver is None:
@@ -111,33 +189,31 @@ def _run(case: Case, instance: Instance, cache: Cache, row: Row) -> None:
         if formulation is None:
             formulation = cache.formulations[form_key] = problem.build(instance, formulation_name)
         solver = backend.build(formulation, case.settings)
-        row.build_time_s = time.perf_counter() - t
+        rows[0].build_time_s = time.perf_counter() - t
         cache.solvers[form_key] = solver
         solver.solve(data)  # untimed warm-up
     elif backend.warm_start:
-        solver.solve(data)  # untimed: the timed solve starts from the state this case leaves
-    reset = getattr(solver, "reset", None)  # optional: see ocsuite.solvers.base.BuiltSolver
-    if reset is not None:
-        reset()
+        solver.solve(data)  # untimed: the timed repeats start from the state this case leaves
+    return _Setup(problem, smoother, solver, data, scaled_tolerances(instance, scale), shapes_reference)
 
-    t = time.perf_counter()
-    result = solver.solve(data)
-    row.solve_time_s = time.perf_counter() - t
+
+def _judge(setup: _Setup, case: Case, instance: Instance, row: Row, result: SolveResult) -> None:
+    """Verify one repeat's answer with the problem's model; smooth and score its motion."""
+    problem, smoother, formulation_name = setup.problem, setup.smoother, case.formulation
     row.status, row.backend_status, row.message = result.status, result.backend_status, result.message
     row.iterations, row.backend_solve_time_s = result.iterations, result.backend_time_s
     if result.x is None or not np.all(np.isfinite(result.x)):
         row.message = row.message or "backend returned no finite solution"
         return
 
-    judged = scaled_tolerances(instance, scale)
-    check = problem.verify(judged, formulation_name, result.x, data)
+    check = problem.verify(setup.judged, formulation_name, result.x, setup.data)
     row.verified, row.objective, row.primal_residual = check.verified, check.objective, check.primal_residual
     row.metrics.update(check.metrics)
     # arrays are the same for every repeat of a case: the first repeat keeps them
     if not case.repeat:
         row.artifacts.update(check.artifacts)
 
-    if smoother.name != "none" and not shapes_reference:
+    if smoother.name != "none" and not setup.shapes_reference:
         motion = problem.motion(instance, formulation_name, result.x)
         if motion is None:
             row.status, row.message = "skipped", "smoother: this instance has no motion to smooth"

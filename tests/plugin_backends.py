@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ctypes
 import time
+from pathlib import Path
 
 from ocsuite.solvers.base import Backend
 from ocsuite.solvers.casadi_nlp import CasadiNLPBackend
@@ -64,3 +65,62 @@ class MissingBackend(Backend):
 
 
 BACKENDS.append(MissingBackend())
+
+
+# -- backends that show the order of a worker's steps -------------------------------------------
+# Both write into the working directory, where a worker process starts too (its parent's).
+EVENTS = Path("test-events.log")  # one line per build and solve, appended by every process
+
+
+def record_event(what: str) -> None:
+    with EVENTS.open("a") as fh:
+        fh.write(what + "\n")
+
+
+class _Recording:
+    def __init__(self, inner):
+        self.inner = inner
+
+    def solve(self, data):
+        record_event("solve")
+        return self.inner.solve(data)
+
+
+class RecordingBackend(Backend):
+    """casadi-ipopt, each build and solve recorded in the events file."""
+
+    name, kinds = "test-recording", ("nlp",)
+
+    def build(self, formulation, settings):
+        record_event("build")
+        return _Recording(CasadiNLPBackend("ipopt").build(formulation, settings))
+
+
+class _Once:
+    def __init__(self, inner, name: str, fault):
+        self.inner, self.name, self.fault, self.calls = inner, name, fault, 0
+
+    def solve(self, data):
+        self.calls += 1
+        marker = Path(f"test-once-{self.name}")
+        if self.calls == 3 and not marker.exists():  # the warm-up, repeat 0, then repeat 1
+            marker.touch()
+            self.fault()
+        return self.inner.solve(data)
+
+
+class OnceBackend(Backend):
+    """casadi-ipopt, except that the solve of repeat 1 of the first case it is given crashes or
+    hangs, once per working directory."""
+
+    kinds = ("nlp",)
+
+    def __init__(self, name: str, fault):
+        self.name, self.fault = name, fault
+
+    def build(self, formulation, settings):
+        return _Once(CasadiNLPBackend("ipopt").build(formulation, settings), self.name, self.fault)
+
+
+BACKENDS += [RecordingBackend(), OnceBackend("test-crash-once", lambda: ctypes.string_at(0)),
+             OnceBackend("test-hang-once", lambda: time.sleep(3600))]

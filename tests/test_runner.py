@@ -1,5 +1,6 @@
 """Crash isolation, hard timeouts, kill and resume, the stored run."""
 
+import dataclasses
 import json
 import os
 import signal
@@ -10,8 +11,12 @@ import time
 import pandas as pd
 
 from ocsuite.benchmarks.records import Case
-from ocsuite.benchmarks.store import RunStore
+from ocsuite.benchmarks.runner import run_local
+from ocsuite.benchmarks.store import Instances, RunStore
+from ocsuite.benchmarks.suite import case_id
+from ocsuite.problems.instances import bundled_file, load_instance_file
 from ocsuite.solvers.base import STATUSES
+from tests import plugin_backends
 from tests.conftest import BUNDLED, REPO, run_cli
 
 PLUGINS = "tests.plugin_backends"
@@ -56,9 +61,8 @@ def test_killed_run_resumes_with_every_case_once(tmp_path):
     proc.wait()
     before = read_rows(out)
     assert 4 <= len(before) < 25
-    # the snapshot written while the run went holds finished rows only
-    if (out / "results.parquet").exists():
-        assert set(pd.read_parquet(out / "results.parquet")["case_id"]) <= {r["case_id"] for r in before}
+    # rows.jsonl is the record while the run goes: the tables are written when it ends
+    assert not (out / "results.parquet").exists() and not (out / "results.csv").exists()
 
     resumed = run_cli("run", "--resume", str(out), plugins=PLUGINS)
     assert resumed.returncode == 0, resumed.stderr
@@ -198,3 +202,83 @@ def test_cases_refer_to_their_instance_file_and_a_changed_file_is_refused(tmp_pa
     mine.write_text(mine.read_text().replace("side_distance_mm = 254.0", "side_distance_mm = 255.0"))
     proc = run_cli("run", "--resume", str(out))
     assert proc.returncode == 2 and "changed since the run was planned" in proc.stderr
+
+
+def _repeats(inst, backend: str, count: int) -> list[Case]:
+    formulation = "eq10" if inst.problem == "stiffness_shaping" else "nearest"
+    return [Case(case_id=case_id(inst.problem, inst.name, formulation, backend, "default", "none", k), suite="s",
+                 problem=inst.problem, instance=inst.name, source=inst.source, formulation=formulation, backend=backend,
+                 settings="default", smoother="none", repeat=k, seed=0, timeout_s=30.0, formulation_version="v")
+            for k in range(count)]
+
+
+def test_a_worker_times_the_repeats_back_to_back_and_verifies_each_after(instances, tmp_path, monkeypatch):
+    from ocsuite import solvers
+    from ocsuite.benchmarks.worker import Cache, run_repeats
+    from ocsuite.problems import get_problem
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setitem(solvers._BACKENDS, "test-recording", plugin_backends.RecordingBackend())
+    problem = get_problem("stiffness_shaping")
+    verify, answers = problem.verify, []
+
+    def recording_verify(instance, formulation, x, data=None):
+        plugin_backends.record_event("verify")
+        answers.append(x)
+        return verify(instance, formulation, x, data)
+
+    monkeypatch.setattr(problem, "verify", recording_verify)
+    inst = instances["centre-max-stiffness-full"]
+    cases = _repeats(inst, "test-recording", 3)
+    rows = run_repeats(cases, inst, Cache())
+    assert plugin_backends.EVENTS.read_text().split() == ["build"] + ["solve"] * 4 + ["verify"] * 3
+    assert [r.repeat for r in rows] == [0, 1, 2] and all(r.success for r in rows)
+    assert len({id(x) for x in answers}) == 3  # each repeat's own answer was verified
+    assert rows[0].build_time_s > 0 and rows[1].build_time_s == rows[2].build_time_s == 0
+    assert all(0 < r.solve_time_s < r.wall_time_s for r in rows)
+
+
+def test_the_runner_sends_a_cases_repeats_to_one_worker_and_stores_each_row(instances, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the worker writes its events here too
+    first, second = instances["centre-max-stiffness-full"], instances["centre-max-stiffness-tension-only"]
+    cases = _repeats(first, "test-recording", 3) + _repeats(second, "test-recording", 3)
+    store = RunStore.create(tmp_path / "run", cases, {}, {"run_id": "x"})
+    stats = run_local(cases, store, Instances.given([first, second]), plugins=[PLUGINS],
+                      progress=lambda row: plugin_backends.record_event(f"row-{row.repeat}"))
+    store.close()
+    one_case = ["build"] + ["solve"] * 4 + ["row-0", "row-1", "row-2"]
+    assert plugin_backends.EVENTS.read_text().split() == one_case * 2
+    assert stats.statuses == {"optimal": 6} and len(stats.overhead_s) == 6
+    assert [r["case_id"] for r in read_rows(store.dir)] == [c.case_id for c in cases]
+
+
+def test_tables_are_written_once_at_the_end_and_hold_every_row(tmp_path, monkeypatch):
+    calls = []
+    write = RunStore.write_tables
+    monkeypatch.setattr(RunStore, "write_tables", lambda self: (calls.append(len(self._rows)), write(self)))
+    inst = next(i for i in load_instance_file(bundled_file("inverse_accommodation.toml")) if i.name == "random-n3/seed=200")
+    insts = [dataclasses.replace(inst, name=f"copy-{k}") for k in range(40)]
+    cases = [c for i in insts for c in _repeats(i, "qpsolvers-daqp", 2)]
+    store = RunStore.create(tmp_path / "run", cases, {}, {"run_id": "x"})
+    run_local(cases, store, Instances.given(insts))
+    assert calls == [] and not (store.dir / "results.parquet").exists()
+    store.close()
+    assert calls == [80]
+    rows = read_rows(store.dir)
+    for frame in (pd.read_parquet(store.dir / "results.parquet"), pd.read_csv(store.dir / "results.csv")):
+        assert list(frame["case_id"]) == [r["case_id"] for r in rows] == [c.case_id for c in cases]
+        assert list(frame["solve_time_s"]) == [r["solve_time_s"] for r in rows]
+
+
+def test_a_crash_or_a_hang_in_one_repeat_costs_that_row_only(tmp_path):
+    out = tmp_path / "run"
+    proc = run_cli("run", "--problem-file", str(BUNDLED), "--instance", "centre-max-stiffness-full",
+                   "--backend", "test-crash-once,test-hang-once", "--smoother", "none", "--repeats", "3",
+                   "--timeout", "3", "--out", str(out), plugins=PLUGINS, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    rows = {(r["backend"], r["repeat"]): r for r in read_rows(out)}
+    assert {k: r["status"] for k, r in rows.items()} == {
+        ("test-crash-once", 0): "optimal", ("test-crash-once", 1): "crashed", ("test-crash-once", 2): "optimal",
+        ("test-hang-once", 0): "optimal", ("test-hang-once", 1): "timeout", ("test-hang-once", 2): "optimal"}
+    assert "exit code -11" in rows["test-crash-once", 1]["message"]
+    assert "no answer within 3 s" in rows["test-hang-once", 1]["message"]
