@@ -13,8 +13,10 @@ a. Suite over direct, per instance: the median solve time the suite records
    are compared too.
 b. Runner overhead per row: a ``--cases`` run of a cheap case (``qpsolvers-daqp`` on an
    n = 3 QP, one repeat, one worker); the runner's time per row that the worker did not
-   spend (time between stored rows minus the rows' ``wall_time_s``), in the first and the
-   last tenth of the run; then the one write of the tables at the end.
+   spend (time since the row before, minus the row's ``wall_time_s``), its mean in the
+   first and the last tenth of the run (the mean counts work done every so many rows; the
+   median, also given as a ratio, is steadier on a busy machine); then the one write of
+   the tables at the end.
 c. Fixed cost of the command line: a 1-case ``ocsuite run`` and ``ocsuite list``
    (subprocess wall time).
 d. ``ocsuite report`` of a ``smoke`` run (run once, with ``--jobs 2``, or ``--smoke-run
@@ -157,10 +159,11 @@ def runner_overhead(cases: int, tmp: Path) -> dict:
     store.release()
     tenth = max(1, cases // 10)
 
-    def window(first: int, last: int) -> float:  # rows first..last-1; the row before marks the start
-        return (stamps[last - 1] - stamps[first - 1] - sum(walls[first:last])) / (last - first)
-
-    return {"first": window(1, tenth + 1), "last": window(cases - tenth, cases), "tables": tables}
+    # each row's overhead: the time since the row before, minus the worker's time for it
+    gaps = [stamps[k] - stamps[k - 1] - walls[k] for k in range(1, cases)]
+    first, last = gaps[:tenth], gaps[-tenth:]
+    return {"first": statistics.fmean(first), "last": statistics.fmean(last),
+            "first_median": statistics.median(first), "last_median": statistics.median(last), "tables": tables}
 
 
 def command(*args: str) -> list[str]:
@@ -213,9 +216,10 @@ def main() -> None:
                 lines.append(("   direct tight loop", "ms", [r["direct_s"] * 1e3 for r in rounds]))
         if "b" not in skip:
             rounds = [runner_overhead(args.cases, tmp) for _ in range(args.rounds)]
-            lines.append((f"b. runner overhead per row, first tenth of {args.cases}", "ms", [r["first"] * 1e3 for r in rounds]))
-            lines.append((f"   runner overhead per row, last tenth of {args.cases}", "ms", [r["last"] * 1e3 for r in rounds]))
+            lines.append((f"b. runner overhead per row (mean), first tenth of {args.cases}", "ms", [r["first"] * 1e3 for r in rounds]))
+            lines.append((f"   runner overhead per row (mean), last tenth of {args.cases}", "ms", [r["last"] * 1e3 for r in rounds]))
             lines.append(("   last tenth / first tenth", "ratio", [r["last"] / r["first"] for r in rounds]))
+            lines.append(("   the same, of the medians over the rows", "ratio", [r["last_median"] / r["first_median"] for r in rounds]))
             lines.append(("   tables written at the end (once)", "ms", [r["tables"] * 1e3 for r in rounds]))
         if "c" not in skip:
             one = ("run", "--problem", "inverse_accommodation", "--instance", "paper-eq20", "--backend", "qpsolvers-daqp",

@@ -131,7 +131,8 @@ def interrupt(proc: subprocess.Popen, out, after_rows: int, signum: int, code: i
     rows = (out / "rows.jsonl").read_text().splitlines(keepends=True)
     assert rows[:len(before)] == before and len(rows) < 10
     assert all(json.loads(row)["status"] == "optimal" for row in rows)  # a case in flight is no row
-    assert sorted(pd.read_parquet(out / "results.parquet")["case_id"]) == sorted(case_ids(out))
+    for table in (pd.read_parquet(out / "results.parquet"), pd.read_csv(out / "results.csv")):  # written on the way out
+        assert list(table["case_id"]) == case_ids(out)
     info = json.loads((out / "run.json").read_text())
     assert (info["complete"], info["cases_done"], info["cases_planned"]) == (False, len(rows), 10)
     match = re.fullmatch(rf"ocsuite: interrupted after {len(rows)} of 10 cases; finish with: (ocsuite run .+)\n", err)
