@@ -39,7 +39,7 @@ PROFILES = {
         "daqp": {"primal_tol": 1e-10, "dual_tol": 1e-10},
         "ecos": {"abstol": 1e-10, "reltol": 1e-10, "feastol": 1e-10},
         "highs": {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10},
-        "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True, "max_iter": 100000},
+        "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True, "max_iter": 100000},
         "piqp": {"eps_abs": 1e-10, "eps_rel": 1e-10},
         "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
         "qpalm": {"eps_abs": 1e-10, "eps_rel": 1e-10},
@@ -60,6 +60,10 @@ SCIPY_PROFILES = {
 }
 
 
+def _version(text: str) -> tuple[int, ...]:
+    return tuple(int(part) for part in text.split(".")[:2] if part.isdigit())
+
+
 def _finite_or_none(v):
     return None if v is None or not np.any(np.isfinite(v)) else np.where(np.isfinite(v), v, np.inf)
 
@@ -67,11 +71,18 @@ def _finite_or_none(v):
 class QpsolversSolver:
     def __init__(self, solver: str, qp, options: dict):
         import qpsolvers
+        import scipy.sparse as sp
 
         self.solver = solver
         self.options = options
-        self.problem = qpsolvers.Problem(qp.P, qp.q, qp.G, qp.h, qp.A, qp.b,
-                                         _finite_or_none(qp.lb), _finite_or_none(qp.ub))
+        if solver == "osqp" and _version(qpsolvers.__version__) >= (4, 13):
+            # osqp >= 1.0 warns unless told whether a failure raises (it does not: it is a status);
+            # qpsolvers hands raise_error on to it from 4.13 (before, it went to the settings)
+            self.options = {"raise_error": False, **options}
+        P, G, A = qp.P, qp.G, qp.A
+        if solver not in qpsolvers.dense_solvers:  # a sparse-only solver: CSC once, not a conversion per solve
+            P, G, A = (None if m is None else sp.csc_matrix(m) for m in (P, G, A))
+        self.problem = qpsolvers.Problem(P, qp.q, G, qp.h, A, qp.b, _finite_or_none(qp.lb), _finite_or_none(qp.ub))
 
     def solve(self, data) -> SolveResult:
         import qpsolvers
