@@ -140,7 +140,7 @@ def summary_blocks(result: Comparison, t: Thresholds, level: int = 2) -> list:
     failing = [r for r in result.regressions if not r.get("ignored")]
     ignored = [r for r in result.regressions if r.get("ignored")]
     return [
-        Text(f"{result.matched} cases matched, {result.new_cases} new; thresholds: time x{t.factor:g} "
+        Text(f"{result.matched} case{'' if result.matched == 1 else 's'} matched, {result.new_cases} new; thresholds: time x{t.factor:g} "
              f"(rank test at {t.alpha:g}, {MIN_REPEATS}+ repeats a side, medians under {t.min_time_s:g} s not timed), "
              f"objective rtol {t.objective_rtol:g}; failing checks: {', '.join(t.fail_on)}."),
         Heading(level, f"Regressions ({len(failing)})"),

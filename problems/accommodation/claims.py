@@ -117,7 +117,7 @@ def gp_area_ratio(frame):
             bool(low <= 2 / math.pi <= high))
 
 
-GP = "Goswami and Peshkin (001)"
+GP = "Goswami and Peshkin (1999)"
 
 INVERSE_CLAIMS: list[Claim] = [
     Claim("gp-eq20-implementable", f"{GP}, Sec. 4.3, eqs. 18-20",

@@ -190,7 +190,7 @@ def zhou_joint_filter_deviates(frame):
             f"{_g(b)} mm retiming the rate-limited path with TOPP-RA", bool(a > 1.0 and b < 0.1))
 
 
-ZHOU = "Zhou et al. (000)"
+ZHOU = "Zhou et al., stiffness modulation of mobile cable robots"
 
 STIFFNESS_CLAIMS: list[Claim] = [
     Claim("zhou-fig4-tension-rounder", f"{ZHOU}, Sec. III-C, Fig. 4",

@@ -91,7 +91,7 @@ def width_grid() -> str:
             "|f_p|, which widens the smallest plastic pulse) meets it")
 
 
-VD = "van Duin et al. (002)"
+VD = "van Duin et al., modified impulse controller"
 
 CLAIMS: list[Claim] = [
     Claim("vd-fig7-limit-cycle", f"{VD}, Sec. 3.1, Fig. 7",
