@@ -6,6 +6,7 @@ import datetime as _dt
 import importlib.metadata
 import os
 import platform
+import re
 import secrets
 import subprocess
 import sys
@@ -75,6 +76,55 @@ def package_versions() -> dict:
     return versions
 
 
+CONSTRAINTS = "constraints.txt"  # the pinned environment, at the checkout's root
+
+
+def read_constraints(path: Path) -> dict[str, str]:
+    """``name == version`` pins of a constraints file (``pip freeze`` format), by normalised name."""
+    pins = {}
+    for line in Path(path).read_text().splitlines():
+        match = re.fullmatch(r"\s*([A-Za-z0-9][A-Za-z0-9._-]*)\s*==\s*([^\s;#]+).*", line)
+        if match:
+            pins[_normalise(match[1])] = match[2]
+    return pins
+
+
+def _normalise(name: str) -> str:
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def constraints_path() -> Path | None:
+    checkout = _checkout()
+    return checkout / CONSTRAINTS if checkout is not None else None
+
+
+def pin_check(path: Path | None) -> dict:
+    """Whether the installed versions are the constraints file's: ``pinned`` (None without the
+    file) and ``pin_differences``, one ``{package, pinned, installed}`` per package that differs."""
+    if path is None or not Path(path).is_file():
+        return {"pinned": None, "pin_differences": []}
+    differences = []
+    for name, pinned in sorted(read_constraints(path).items()):
+        try:
+            installed = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            installed = None
+        if installed != pinned:
+            differences.append({"package": name, "pinned": pinned, "installed": installed})
+    return {"pinned": not differences, "pin_differences": differences}
+
+
+def pin_rows(info: dict) -> list[list[str]]:
+    """The report's environment rows on the constraints file (none for a run that did not record it)."""
+    if info.get("pinned") is None:
+        return []
+    differences = info.get("pin_differences") or []
+    state = ("every version as pinned" if info["pinned"] else
+             f"{len(differences)} package{' differs' if len(differences) == 1 else 's differ'} from the pins")
+    return [[CONSTRAINTS, state]] + [[f"differs: {d['package']}", f"{d['installed'] or 'not installed'} (pinned {d['pinned']})"]
+                                     for d in differences]
+
+
 def describe(run_id: str, argv: list[str], suite: str, suite_hash: str, executor: str, workers: int) -> dict:
     commit = _git("rev-parse", "HEAD")
     status = _git("status", "--porcelain")
@@ -97,4 +147,5 @@ def describe(run_id: str, argv: list[str], suite: str, suite_hash: str, executor
         "executor": executor,
         "workers": workers,
         "packages": package_versions(),
+        **pin_check(constraints_path()),
     }

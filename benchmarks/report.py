@@ -21,6 +21,7 @@ from ocsuite.benchmarks import document
 from ocsuite.benchmarks.aggregates import aggregate_table, performance_profiles
 from ocsuite.benchmarks.document import Figure, Heading, Table, Text
 from ocsuite.benchmarks.document import fmt as _fmt
+from ocsuite.benchmarks.environment import pin_rows
 from ocsuite.benchmarks.figures import PROFILE_TAUS, commit_label, performance_profile, trend
 from ocsuite.benchmarks.history import read_history
 from ocsuite.benchmarks.limitations import limitations_table
@@ -88,6 +89,7 @@ def environment_table(info: dict) -> Table:
             for key in keys if info.get(key) not in (None, [], "")]
     rows += [[f"threads: {k}", str(v)] for k, v in sorted((info.get("threads") or {}).items())]
     rows += [[f"package: {k}", str(v)] for k, v in sorted((info.get("packages") or {}).items()) if v]
+    rows += pin_rows(info)
     rows += [["merged from", ", ".join(m.get("run_id") or "?" for m in info["merged_from"])]] if info.get("merged_from") else []
     return document.table("environment", ["key", "value"], rows)
 
