@@ -1,4 +1,4 @@
-"""The ``ocsuite`` command: list, run, report.
+"""The ``ocsuite`` command: list, run, merge, compare, report, history.
 
 Bad input (a file, a key or an argument) ends the command with one line on stderr
 naming what was wrong and what was expected, exit status 2, before anything is
@@ -34,16 +34,29 @@ def _names(values: list[str] | None) -> list[str]:
     return [n.strip() for v in values or [] for n in v.split(",")]
 
 
+def _examples(*commands: str) -> dict:
+    """The ``--help`` epilog of a subcommand: its examples, one a line."""
+    return {"epilog": "examples:\n" + "\n".join(f"  {c}" for c in commands),
+            "formatter_class": argparse.RawDescriptionHelpFormatter}
+
+
 def build_parser() -> argparse.ArgumentParser:
     from ocsuite import __version__
 
-    parser = _Parser(prog="ocsuite", description="Benchmark suite for optimal-control problems from robotics papers.")
+    parser = _Parser(prog="ocsuite", description="Benchmark suite for optimal-control problems from robotics papers.",
+                     **_examples("ocsuite run", "ocsuite report results/runs/RUN_ID", "ocsuite history --since a1b2c3d"))
     parser.add_argument("--version", action="version", version=f"ocsuite {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    sub.add_parser("list", help="problems, instances, backends and smoothers, and whether each is installed")
+    listing = sub.add_parser("list", help="problems, instances, backends and smoothers, and whether each is installed",
+                             **_examples("ocsuite list", "ocsuite list --suites"))
+    listing.add_argument("--suites", action="store_true", help="list the bundled suites instead")
 
-    run = sub.add_parser("run", help="run a suite (default: smoke) or instance files")
+    run = sub.add_parser("run", help="run a suite (default: smoke) or instance files",
+                         **_examples("ocsuite run --suite nightly --jobs 2",
+                                     "ocsuite run --problem stiffness_shaping --backend casadi-ipopt --instance 'centre-*'",
+                                     "ocsuite run --problem-file my.toml --out results/runs/mine",
+                                     "ocsuite run --resume results/runs/20260101T000000Z-1a2b3c"))
     run.add_argument("--suite", help="suite name under benchmarks/ or a suite .toml path (default: smoke)")
     run.add_argument("--problem-file", action="append", metavar="FILE", help="run the instances of this file (repeatable)")
     run.add_argument("--problem", action="append", help="only these problems (comma list, repeatable)")
@@ -66,13 +79,16 @@ def build_parser() -> argparse.ArgumentParser:
     for kind, (what, option) in LIMITED.items():
         run.add_argument(option, type=int, metavar="N", help=f"refuse more than N {what} (default {getattr(defaults, kind)})")
 
-    merge = sub.add_parser("merge", help="join the run directories of shards into one run directory")
+    merge = sub.add_parser("merge", help="join the run directories of shards into one run directory",
+                           **_examples("ocsuite merge results/runs/merged shard-1 shard-2 shard-3"))
     merge.add_argument("out", type=Path, help="the merged run directory (must not exist)")
     merge.add_argument("shards", type=Path, nargs="+", help="run directories of the shards")
     merge.add_argument("--allow-incomplete", action="store_true",
                        help="merge shards with cases not yet run (the merged run is marked incomplete)")
 
-    compare = sub.add_parser("compare", help="compare two stored runs; exit 1 on a regression")
+    compare = sub.add_parser("compare", help="compare two stored runs; exit 1 on a regression",
+                             **_examples("ocsuite compare results/baseline results/runs/RUN_ID",
+                                         "ocsuite compare results/baseline results/runs/RUN_ID --fail-on success,missing --out compare.md"))
     compare.add_argument("base", type=Path)
     compare.add_argument("new", type=Path)
     compare.add_argument("--factor", type=float, default=1.25, help="solve-time ratio that counts as slower (default 1.25)")
@@ -83,28 +99,39 @@ def build_parser() -> argparse.ArgumentParser:
                          help="checks that fail the run (comma list of time, success, objective, status, missing)")
     compare.add_argument("--out", type=Path, help="also write the Markdown report to this file")
 
-    report = sub.add_parser("report", help="Markdown summary of a stored run")
+    report = sub.add_parser("report", help="write the report of a stored run (Markdown, HTML, CSV tables, figures)",
+                            **_examples("ocsuite report results/runs/RUN_ID",
+                                        "ocsuite report results/baseline --out results/",
+                                        "ocsuite report results/runs/RUN_ID --compare results/baseline"))
     report.add_argument("run_dir", type=Path)
     report.add_argument("--out", type=Path, help="directory for the report (default: the run directory)")
     report.add_argument("--compare", type=Path, metavar="BASE", help="add the comparison with this base run")
+
+    history = sub.add_parser("history", help="the steps in solve time and success rate across the runs of a history table",
+                             **_examples("ocsuite history", "ocsuite history --history results/history.csv --since c47a34e"))
+    history.add_argument("--history", type=Path, default=DEFAULT_RESULTS / "history.csv", metavar="FILE",
+                         help=f"the history table (default {DEFAULT_RESULTS / 'history.csv'})")
+    history.add_argument("--since", metavar="COMMIT", help="only the changes at runs after the last run of this commit (a unique prefix)")
     return parser
 
 
-def cmd_list() -> int:
+def cmd_list(args: argparse.Namespace) -> int:
     from ocsuite import solvers
     from ocsuite.problems import get_problem, problem_names
     from ocsuite.problems.instances import bundled_instance_files, load_instance_file
 
+    if args.suites:
+        return _list_suites()
     print("problems and bundled instances:")
     for path in bundled_instance_files():
         instances = load_instance_file(path)
-        print(f"  {path.name}: {len(instances)} instances")
+        print(f"  {path.name}: {_count(len(instances), 'instance')}")
         groups: dict[str, list] = {}
         for inst in instances:  # expanded instances (grids, draws) print as one group
             groups.setdefault(inst.name.split("/")[0] + ("/*" if "/" in inst.name else ""), []).append(inst)
         for name, members in groups.items():
             forms = ",".join(get_problem(members[0].problem).formulations(members[0]))
-            count = f" ({len(members)} instances)" if len(members) > 1 or name.endswith("/*") else ""
+            count = f" ({_count(len(members), 'instance')})" if len(members) > 1 or name.endswith("/*") else ""
             print(f"    {members[0].problem}  {name}{count}  [{forms}]")
     print("known problems: " + ", ".join(problem_names()))
     print("backends:")
@@ -115,6 +142,19 @@ def cmd_list() -> int:
     print("smoothers:")
     for name, smoother in sorted(solvers.smoother_registry().items()):
         print(f"  {name:22s} {'available' if smoother.available() else 'not installed'}")
+    return 0
+
+
+def _list_suites() -> int:
+    """The bundled suites: name, case count with the backends installed here, description."""
+    from ocsuite.benchmarks.suite import SUITE_DIR, Selection, plan_suite
+    from ocsuite.problems.instances import read_toml
+
+    print("bundled suites (cases with the backends installed here):")
+    for path in sorted(SUITE_DIR.glob("*.toml")):
+        plan = plan_suite(path.stem, Selection())
+        description = read_toml(path).get("description", "")
+        print(f"  {path.stem:8s} {_count(len(plan.cases), 'case'):>11s}  {'history  ' if plan.history else ''}{description}".rstrip())
     return 0
 
 
@@ -360,10 +400,42 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    import pandas as pd
+
     from ocsuite.benchmarks.report import write_report
+    from ocsuite.benchmarks.store import load_results
 
     path = write_report(args.run_dir, args.out, base=args.compare)
-    print(path.read_text(), end="")
+    frame, info = load_results(args.run_dir)
+    successful = int(frame["success"].sum())
+    share = f" ({100 * successful / len(frame):.1f}%)" if len(frame) else ""
+    claims = pd.read_csv(path.parent / "tables" / "claims.csv", keep_default_na=False)["reproduced"].value_counts()
+    tables = path.parent / "tables"
+    print(f"run {info.get('run_id', '?')} (suite {info.get('suite', '?')}): {_count(len(frame), 'row')}, "
+          f"{successful} successful{share}")
+    print("claims reproduced: " + ", ".join(f"{int(claims.get(verdict, 0))} {verdict}" for verdict in ("yes", "no", "not run")))
+    print(f"report: {path}, {path.with_suffix('.html')}")
+    print(f"tables: {tables}{os.sep} ({_count(len(list(tables.glob('*.csv'))), 'CSV file')})")
+    return 0
+
+
+def cmd_history(args: argparse.Namespace) -> int:
+    from ocsuite.benchmarks.history import change_rows, changes, load_history, since
+
+    if not args.history.is_file():
+        raise InputError(f"--history: {args.history}: no such history table (a complete run of a suite with "
+                         "history = true writes one beside its run directory)")
+    history = load_history(args.history)
+    found = changes(history)
+    if args.since is not None:
+        found = since(history, found, args.since)
+    suites = sorted(history["suite"].dropna().unique())
+    print(f"{args.history}: {_count(history['run_id'].nunique(), 'run')} of suite{'' if len(suites) == 1 else 's'} "
+          f"{', '.join(suites)}; {_count(len(found), 'change')}{f' after commit {args.since}' if args.since else ''}")
+    rows = [[suite, *row] if len(suites) > 1 else row for suite, row in zip(found["suite"], change_rows(found))]
+    widths = [max(len(row[k]) for row in rows) for k in range(len(rows[0]))] if rows else []
+    for row in rows:
+        print("  ".join(cell.ljust(width) for cell, width in zip(row, widths)).rstrip())
     return 0
 
 
@@ -385,7 +457,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.command == "list":
-            return cmd_list()
+            return cmd_list(args)
         if args.command == "run":
             with using_limits(_run_limits(args)):
                 return cmd_run(args, argv)
@@ -393,6 +465,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_compare(args)
         if args.command == "merge":
             return cmd_merge(args)
+        if args.command == "history":
+            return cmd_history(args)
         return cmd_report(args)
     except InputError as err:
         print(f"ocsuite: error: {one_line(str(err))}", file=sys.stderr)

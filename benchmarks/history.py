@@ -7,17 +7,30 @@ and backend: the run's id, start time and commit, and the aggregates of
 :mod:`benchmarks.aggregates`. A run appended again (a resumed run that completes)
 replaces its earlier rows. ``ocsuite report`` draws the trend from the runs of the
 same suite up to the reported one.
+
+Step detection (:func:`changes`), after asv's: each (suite, problem, settings, backend)
+series is fitted by a piecewise-constant function, the least-squares fit with a penalty
+per segment (optimal partitioning, exact), on log time and on the success rate. The
+penalty grows with the noise, estimated robustly from the differences of successive
+runs, so noise alone rarely opens a segment; a change is reported where a segment
+starts, at the first run of the new level, when it is also larger than a minimum.
 """
 
 from __future__ import annotations
 
+import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
+from ocsuite.benchmarks import document
 from ocsuite.benchmarks.aggregates import aggregate_table
+from ocsuite.benchmarks.figures import commit_label
 from ocsuite.benchmarks.store import load_results
+from ocsuite.problems.errors import InputError
 
 FILE_NAME = "history.csv"
 COLUMNS = ["run_id", "started_utc", "git_commit", "git_dirty", "suite", "problem", "settings", "backend", "rows",
@@ -59,11 +72,147 @@ def read_history(run_dir: Path, info: dict) -> pd.DataFrame | None:
     path = history_path(run_dir)
     if not path.is_file():
         return None
-    history = pd.read_csv(path, dtype={"git_commit": str})
+    history = load_history(path)
     history = history[history["suite"] == info.get("suite")]
     if info.get("run_id") not in set(history["run_id"]):
         return None
-    history = history.sort_values(["started_utc", "run_id"], kind="stable")
     order = list(dict.fromkeys(history["run_id"]))
     history = history[history["run_id"].isin(order[: order.index(info["run_id"]) + 1])]
     return history.reset_index(drop=True)
+
+
+def load_history(path: Path) -> pd.DataFrame:
+    """A history table, oldest run first."""
+    history = pd.read_csv(path, dtype={"git_commit": str, "run_id": str, "suite": str})
+    missing = [c for c in COLUMNS if c not in history.columns]
+    if missing:
+        raise InputError(f"{path}: not a history table (no column {missing[0]!r})")
+    return history.sort_values(["started_utc", "run_id"], kind="stable").reset_index(drop=True)
+
+
+@dataclass(frozen=True)
+class Metric:
+    column: str
+    log: bool  # fit log(value) (a time) or the value itself (a rate)
+    noise_floor: float  # the least noise assumed, in the fitted scale
+    min_change: float  # the least change reported, in the fitted scale
+
+
+METRICS = {
+    # x1.25, as ocsuite compare's --factor
+    "time": Metric("shifted_geomean_s", log=True, noise_floor=math.log(1.02), min_change=math.log(1.25)),
+    "success": Metric("success_rate", log=False, noise_floor=0.02, min_change=0.05),
+}
+# the penalty per segment, in units of noise variance x ln(runs): asv's information criterion
+# counts 4 degrees of freedom per breakpoint
+PENALTY = 4.0
+CHANGE_COLUMNS = ["suite", "problem", "settings", "backend", "metric", "before", "after", "factor",
+                  "run_id", "git_commit", "git_dirty", "started_utc"]
+
+
+def segment_starts(y: np.ndarray, penalty: float) -> list[int]:
+    """Optimal partitioning (Jackson et al. 2005): the start indices of the segments of the
+    piecewise-constant fit of ``y`` that minimises the squared error plus ``penalty`` per segment."""
+    n = len(y)
+    s1 = np.concatenate([[0.0], np.cumsum(y)])
+    s2 = np.concatenate([[0.0], np.cumsum(np.square(y))])
+    best = np.empty(n + 1)  # best[j]: the least cost of y[:j]
+    best[0] = -penalty  # the first segment is free
+    start = np.zeros(n + 1, dtype=int)  # start[j]: where the last segment of that fit of y[:j] starts
+    for j in range(1, n + 1):
+        i = np.arange(j)
+        cost = best[:j] + penalty + (s2[j] - s2[i]) - np.square(s1[j] - s1[i]) / (j - i)
+        start[j] = int(np.argmin(cost))
+        best[j] = cost[start[j]]
+    starts, j = [], n
+    while j > 0:
+        starts.append(int(start[j]))
+        j = start[j]
+    return starts[::-1]
+
+
+def noise(y: np.ndarray) -> float:
+    """A robust standard deviation of the noise of ``y``: from the median absolute difference of
+    successive values, which a few steps hardly move."""
+    if len(y) < 2:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(np.diff(y))) / math.sqrt(2.0))
+
+
+def _steps(y: np.ndarray, sigma: float, metric: Metric) -> list[tuple[int, float, float]]:
+    """``(index, level before, level after)`` of each step of the fit larger than the metric's minimum."""
+    if len(y) < 2:
+        return []
+    starts = segment_starts(y, PENALTY * sigma**2 * math.log(len(y)))
+    levels = [float(y[a:b].mean()) for a, b in zip(starts, [*starts[1:], len(y)])]
+    least = metric.min_change * (1 - 1e-9)  # a change of exactly the minimum (100% -> 95%) counts despite rounding
+    return [(starts[k], levels[k - 1], levels[k]) for k in range(1, len(starts)) if abs(levels[k] - levels[k - 1]) >= least]
+
+
+def changes(history: pd.DataFrame) -> pd.DataFrame:
+    """The steps of every series of the history (``CHANGE_COLUMNS``; before and after in seconds or
+    as rates, factor = after / before), in run order. A series' noise is taken to be at least the
+    median noise of the suite's series of the same metric (one machine's run-to-run noise, which a
+    short series estimates badly) and at least the metric's floor."""
+    history = history.sort_values(["started_utc", "run_id"], kind="stable")
+    found = []
+    for suite, runs in history.groupby("suite", sort=True):
+        order = {run: k for k, run in enumerate(dict.fromkeys(runs["run_id"]))}
+        for name, metric in METRICS.items():
+            series = []
+            for key, group in runs.groupby(["problem", "settings", "backend"], sort=True):
+                values = group[metric.column].astype(float)
+                group = group[np.isfinite(values) & (values > 0 if metric.log else True)]
+                y = group[metric.column].to_numpy(float)
+                series.append((key, group, np.log(y) if metric.log else y))
+            typical = float(np.median([noise(y) for _, _, y in series])) if series else 0.0
+            for key, group, y in series:
+                sigma = max(noise(y), typical, metric.noise_floor)
+                for index, before, after in _steps(y, sigma, metric):
+                    run = group.iloc[index]
+                    before, after = (math.exp(before), math.exp(after)) if metric.log else (before, after)
+                    found.append([suite, *key, name, before, after, after / before if before else math.inf, run.run_id,
+                                  run.git_commit, run.git_dirty, run.started_utc, order[run.run_id]])
+    frame = pd.DataFrame(found, columns=[*CHANGE_COLUMNS, "order"])
+    return frame.sort_values(["suite", "order", "problem", "settings", "backend", "metric"]).drop(columns="order").reset_index(drop=True)
+
+
+def since(history: pd.DataFrame, found: pd.DataFrame, commit: str) -> pd.DataFrame:
+    """The changes at runs after the last run of ``commit`` (a unique prefix of its hash)."""
+    prefix = commit.strip().lower()
+    commits = history["git_commit"].fillna("").str.lower()
+    matching = sorted(set(commits[commits.str.startswith(prefix)])) if prefix else []
+    if len(matching) != 1:
+        what = f"commit {commit!r} matches {len(matching)} commits" if matching else f"no run of commit {commit!r}"
+        raise InputError(f"--since: {what} in the history table (expected a unique prefix of a run's commit)")
+    history = history.sort_values(["started_utc", "run_id"], kind="stable")
+    runs = list(dict.fromkeys(history["run_id"]))
+    last = max(runs.index(r) for r in history.loc[commits == matching[0], "run_id"])
+    return found[found["run_id"].isin(runs[last + 1:])].reset_index(drop=True)
+
+
+def _value(metric: str, value: float) -> str:
+    if metric == "success":
+        return f"{100 * value:.1f}%"
+    return f"{value * 1e3:.3g} ms" if value < 1 else f"{value:.3g} s"
+
+
+def change_rows(found: pd.DataFrame) -> list[list[str]]:
+    """The changes as display strings: problem, settings, backend, metric, before -> after, factor,
+    run, commit, date."""
+    return [[c.problem, c.settings, c.backend, c.metric, f"{_value(c.metric, c.before)} -> {_value(c.metric, c.after)}",
+             f"x{c.factor:.3g}" if math.isfinite(c.factor) else "-", c.run_id, commit_label(c.git_commit, c.git_dirty),
+             str(c.started_utc)[:16].replace("T", " ")] for c in found.itertuples()]
+
+
+CHANGE_HEADER = ["problem", "settings", "backend", "metric", "before -> after", "factor", "run", "commit", "date (UTC)"]
+
+
+def change_blocks(history: pd.DataFrame) -> list:
+    """The report's table of the changes in the history up to the reported run."""
+    return [document.Heading(3, "Changes"),
+            document.Text("Steps that the piecewise-constant fit of each series (penalised least squares, as asv's step "
+                          "detection) finds beyond the run-to-run noise: in the shifted geometric mean of solve time by "
+                          f"x{math.exp(METRICS['time'].min_change):.2f} or more, in the success rate by "
+                          f"{100 * METRICS['success'].min_change:.0f} points or more; each at the first run of the new level."),
+            document.table("history-changes", CHANGE_HEADER, change_rows(changes(history)))]

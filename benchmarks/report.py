@@ -23,7 +23,7 @@ from ocsuite.benchmarks.document import Figure, Heading, Table, Text
 from ocsuite.benchmarks.document import fmt as _fmt
 from ocsuite.benchmarks.environment import pin_rows
 from ocsuite.benchmarks.figures import PROFILE_TAUS, commit_label, performance_profile, trend
-from ocsuite.benchmarks.history import read_history
+from ocsuite.benchmarks.history import change_blocks, read_history
 from ocsuite.benchmarks.limitations import limitations_table
 from ocsuite.benchmarks.store import load_results
 from ocsuite.problems import get_problem, problem_names
@@ -102,6 +102,7 @@ def history_blocks(history: pd.DataFrame, out_dir: Path) -> list:
     runs = history.drop_duplicates("run_id")[["run_id", "started_utc", "git_commit", "git_dirty"]]
     blocks.append(document.table("history-runs", ["run", "started (UTC)", "commit"],
                                  [[r.run_id, r.started_utc, commit_label(r.git_commit, r.git_dirty)] for r in runs.itertuples()]))
+    blocks += change_blocks(history)
     for problem in sorted(history["problem"].unique()):
         path = trend(history, problem, out_dir)
         blocks.append(Figure(f"{problem}: shifted geometric mean of solve time and success rate per backend across runs", path))

@@ -8,6 +8,7 @@ import sys
 import pandas as pd
 
 from tests.conftest import REPO
+from tests.test_history import synthetic_history
 
 SCRIPT = REPO / ".ci" / "nightly"
 FEW = ["smoke", "--problem", "stiffness_shaping", "--instance", "centre-max-stiffness-*",
@@ -22,6 +23,8 @@ def nightly(args, out, baseline="", fail_on="", plugins=""):
 
 def test_the_script_runs_the_smoke_suite(tmp_path):
     out = tmp_path / "runs" / "smoke"
+    out.parent.mkdir()
+    synthetic_history(step=("mid", 7, 2.0)).to_csv(out.parent / "history.csv", index=False)  # the store's history
     proc = nightly(["smoke"], out)
     assert proc.returncode == 0, proc.stderr[-3000:]
     frame = pd.read_parquet(out / "results.parquet")
@@ -30,6 +33,10 @@ def test_the_script_runs_the_smoke_suite(tmp_path):
                                      "accommodation_region", "impulse_scheduling"}
     assert (out / "report.html").is_file() and (out / "report.md").is_file()
     assert f"report: {out}/report.html" in proc.stdout
+    # the summary names the steps of the history (no baseline: every one)
+    summary = proc.stdout.split("history: ", 1)[1].splitlines()
+    assert summary[0].endswith("20 runs of suite nightly; 1 change")
+    assert summary[1].split()[2:4] == ["mid", "time"] and "run07  07cccccccc" in summary[1]
 
 
 def test_the_script_fails_on_a_regression_and_only_then(tmp_path):

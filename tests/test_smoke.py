@@ -1,7 +1,9 @@
 """The smoke suite end to end through the command line, and its report."""
 
 import pandas as pd
+import pytest
 
+from ocsuite.benchmarks.cli import main
 from ocsuite.problems import problem_names
 from ocsuite.solvers.base import STATUSES
 from tests.conftest import run_cli
@@ -36,6 +38,21 @@ def test_smoke_suite_runs_and_reports(tmp_path):
     assert "## stiffness_shaping" in text and "| casadi-ipopt | default |" in text
     assert "![circle-36: slider trajectories](slider_planning_circle-36_sliders.png)" in text
     assert (tmp_path / "a" / "slider_planning_circle-36_sliders.png").stat().st_size > 1000
+
+
+def test_list_suites_and_the_examples_of_every_subcommand(capsys):
+    assert main(["list", "--suites"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("bundled suites")
+    suites = {line.split()[0]: line for line in lines[1:]}
+    assert set(suites) == {"nightly", "paper", "smoke"}
+    assert " history " in suites["nightly"] and "history" not in suites["smoke"]
+    assert "Every problem present, a few cases" in suites["smoke"]
+    assert int(suites["smoke"].split()[1]) < int(suites["nightly"].split()[1])
+    for command in ("list", "run", "report", "compare", "merge", "history"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        assert f"examples:\n  ocsuite {command}" in capsys.readouterr().out, command
 
 
 def test_list_shows_backends_and_availability():
