@@ -25,7 +25,8 @@ def rows_of(frame: pd.DataFrame, problem: str, instance: str, *, formulations: t
     tolerances (``tolerance_scale`` at most 1): a settings profile judged more loosely
     (the QP solvers' ``default``, at what their own defaults promise) ranks solvers, it
     does not support a paper's claim."""
-    rows = frame[(frame["problem"] == problem) & frame["instance"].map(lambda name: fnmatchcase(name, instance)).astype(bool)]
+    rows = frame[frame["problem"] == problem]
+    rows = rows[rows["instance"].isin([name for name in rows["instance"].unique() if fnmatchcase(name, instance)])]
     if smoother is not None:
         rows = rows[rows["smoother"] == smoother]
     if formulations:
@@ -62,6 +63,6 @@ def claims_table(frame: pd.DataFrame) -> document.Table:
                 suite_value, reproduced = result
                 verdict = "yes" if reproduced else "no"
             note = claim.cause() if verdict == "no" and claim.cause is not None else ""
-            rows.append([claim.key, claim.paper, claim.statement, claim.paper_value, suite_value, claim.rule, verdict, note])
-    return document.table("claims", ["claim", "paper", "statement", "paper value", "suite value", "rule", "reproduced",
+            rows.append([claim.key, problem.name, claim.paper, claim.statement, claim.paper_value, suite_value, claim.rule, verdict, note])
+    return document.table("claims", ["claim", "problem", "paper", "statement", "paper value", "suite value", "rule", "reproduced",
                                      "note"], rows)

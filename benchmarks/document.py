@@ -115,16 +115,28 @@ def write_tables(blocks: list, directory: Path) -> list[Path]:
 
 
 STYLE = """
-body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 80em; padding: 0 1em; color: #222; }
-table { border-collapse: collapse; margin: 0.5em 0 1.5em; font-size: 0.85em; }
+body { font-family: system-ui, sans-serif; margin: 0 auto 2em; max-width: 90em; padding: 0 1em; color: #222; }
+table { border-collapse: collapse; margin: 0.3em 0 1.5em; font-size: 0.85em; }
 th, td { border: 1px solid #ccc; padding: 0.2em 0.5em; text-align: left; vertical-align: top; }
-th { background: #f0f0f0; }
+th { background: #f0f0f0; cursor: pointer; user-select: none; }
+th[aria-sort=ascending]::after { content: " \\25B2"; }
+th[aria-sort=descending]::after { content: " \\25BC"; }
 tr:nth-child(even) td { background: #fafafa; }
 figure { margin: 1em 0; }
 figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: 0.85em; color: #555; }
 nav ul { columns: 3; }
+details > summary { cursor: pointer; color: #245; margin: 0.5em 0; }
+input.filter { font-size: 0.85em; margin-top: 0.3em; }
+.count { font-size: 0.8em; color: #666; }
+#controls { position: sticky; top: 0; z-index: 10; background: #fff; border-bottom: 1px solid #ccc; padding: 0.5em 0; }
+#controls label { margin-right: 1.5em; }
+.plots { display: grid; grid-template-columns: repeat(auto-fit, minmax(38em, 1fr)); gap: 0.5em; }
+.plot { border: 1px solid #ddd; min-height: 380px; }
 """
+LONG_TABLE = 15  # rows: a longer table is folded into a <details> element
+# columns whose values the dashboard's selectors filter rows by
+SELECTED_COLUMNS = ("problem", "settings", "backend")
 
 
 def _paragraphs(text: str) -> str:
@@ -146,24 +158,59 @@ def _paragraphs(text: str) -> str:
 def _html_table(t: Table) -> str:
     if not len(t.frame):
         return "<p>None.</p>"
-    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in t.frame.columns)
-    body = "\n".join("<tr>" + "".join(f"<td>{html.escape(str(v))}</td>" for v in row) + "</tr>"
+    columns = list(t.frame.columns)
+    tagged = [(c, columns.index(c)) for c in SELECTED_COLUMNS if c in columns]
+    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in columns)
+    body = "\n".join("<tr" + "".join(f' data-{c}="{html.escape(str(row[i]))}"' for c, i in tagged) + ">"
+                     + "".join(f"<td>{html.escape(str(v))}</td>" for v in row) + "</tr>"
                      for row in t.frame.itertuples(index=False))
-    return f'<table data-name="{html.escape(t.name)}">\n<thead><tr>{head}</tr></thead>\n<tbody>\n{body}\n</tbody>\n</table>'
+    name = html.escape(t.name)
+    table = (f'<div class="table"><input class="filter" type="search" placeholder="filter rows" aria-label="filter {name}"> '
+             f'<span class="count"></span>\n<table data-name="{name}">\n<thead><tr>{head}</tr></thead>\n<tbody>\n{body}\n</tbody>\n'
+             "</table></div>")
+    if len(t.frame) > LONG_TABLE:
+        return f"<details><summary>{name}: {len(t.frame)} rows</summary>\n{table}\n</details>"
+    return table
 
 
 def _anchor(index: int) -> str:
     return f"s{index}"
 
 
-def to_html(blocks: list, title: str) -> str:
-    toc, body = [], []
+def _dashboard(data: dict) -> str:
+    """The selectors, one box per plot, and the scripts: Plotly, the figures' data, the page's code."""
+    from ocsuite.benchmarks.dashboard import plotly_js, script_json
+
+    selects = "".join(f'<label>{label} <select id="select-{key}"></select></label>'
+                      for key, label in (("problem", "problem"), ("settings", "settings"), ("backend", "backend")))
+    plots = "".join(f'<div><div class="plot" id="plot-{name}"></div></div>' for name in data["plots"])
+    return (f'<div id="controls">{selects}</div>\n<h2 id="dashboard">Dashboard</h2>\n<div class="plots">{plots}</div>\n'
+            f'<script type="application/json" id="ocsuite-data">{script_json(data)}</script>\n'
+            f"<script>{plotly_js()}</script>\n")
+
+
+def to_html(blocks: list, title: str, dashboard: dict | None = None) -> str:
+    """The page. With ``dashboard`` (:func:`benchmarks.dashboard.dashboard_data`), the page
+    opens with its plots and selectors, and each problem's blocks (a level-2 heading with
+    the problem's name and what follows it) form a section shown when it is selected."""
+    problems = set(dashboard["problems"]) if dashboard else set()
+    toc, body, open_section, placed = [], [], False, dashboard is None
     for index, block in enumerate(blocks):
         if isinstance(block, Heading):
             level = min(block.level, 6)
+            if level <= 2 and open_section:
+                body.append("</section>")
+                open_section = False
+            if level == 2 and not placed:  # the dashboard comes before the first section
+                body.append(_dashboard(dashboard))
+                placed = True
+            if level == 2 and block.text in problems:
+                body.append(f'<section data-section-problem="{html.escape(block.text)}">')
+                open_section = True
             body.append(f'<h{level} id="{_anchor(index)}">{html.escape(block.text)}</h{level}>')
             if level == 2:
-                toc.append(f'<li><a href="#{_anchor(index)}">{html.escape(block.text)}</a></li>')
+                target = f"problem={quote(block.text)}" if block.text in problems else _anchor(index)
+                toc.append(f'<li><a href="#{target}">{html.escape(block.text)}</a></li>')
         elif isinstance(block, Text):
             body.append(_paragraphs(block.text))
         elif isinstance(block, Table):
@@ -172,6 +219,12 @@ def to_html(blocks: list, title: str) -> str:
             data = base64.b64encode(block.path.read_bytes()).decode("ascii")
             body.append(f'<figure><img src="data:image/png;base64,{data}" alt="{html.escape(block.title)}">'
                         f"<figcaption>{html.escape(block.title)}</figcaption></figure>")
+    if open_section:
+        body.append("</section>")
+    if dashboard is not None:
+        from ocsuite.benchmarks.dashboard import SCRIPT
+
+        body.append(f"<script>{SCRIPT.read_text()}</script>")
     nav = f"<nav><ul>{''.join(toc)}</ul></nav>" if toc else ""
     return (f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n<title>{html.escape(title)}</title>\n'
             f"<style>{STYLE}</style>\n</head>\n<body>\n{nav}\n" + "\n".join(body) + "\n</body>\n</html>\n")

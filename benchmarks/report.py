@@ -7,25 +7,36 @@ of the problem's criterion); the problem's own tables and the papers' figures. T
 the claims of the papers against the suite's values, the trend across the runs of
 the history table, a comparison with a base run where one is given, and the
 environment. Output is a pure function of the run directory (and of the history
-table and the base run), so the same input gives the same bytes.
+table and the base run), so the same input gives the same bytes. The HTML page adds an
+interactive dashboard of the same data (:mod:`benchmarks.dashboard`).
+
+Figures are drawn only when what they are drawn from changed: each drawing is keyed by a
+hash of its rows, the arrays and instance files they read and the code that draws it
+(:func:`benchmarks.figures.cached_figures`), and a progress line on stderr (on a
+terminal) names the step under way.
 """
 
 from __future__ import annotations
 
 import math
+import sys
+from functools import partial
 from pathlib import Path
 
 import pandas as pd
+from tqdm import tqdm
 
 from ocsuite.benchmarks import document
 from ocsuite.benchmarks.aggregates import aggregate_table, performance_profiles
+from ocsuite.benchmarks.dashboard import dashboard_data
 from ocsuite.benchmarks.document import Figure, Heading, Table, Text
 from ocsuite.benchmarks.document import fmt as _fmt
-from ocsuite.benchmarks.figures import PROFILE_TAUS, commit_label, performance_profile, trend
+from ocsuite.benchmarks.figures import (PROFILE_TAUS, cached_figures, commit_label, file_digest, frame_digest,
+                                        performance_profile, trend)
 from ocsuite.benchmarks.history import read_history
 from ocsuite.benchmarks.limitations import limitations_table
 from ocsuite.benchmarks.store import load_results
-from ocsuite.problems import get_problem, problem_names
+from ocsuite.problems import cache, get_problem, problem_names
 from ocsuite.problems.errors import InputError
 from ocsuite.solvers.base import STATUSES, SUCCESS_STATUSES
 
@@ -92,8 +103,9 @@ def environment_table(info: dict) -> Table:
     return document.table("environment", ["key", "value"], rows)
 
 
-def history_blocks(history: pd.DataFrame, out_dir: Path) -> list:
-    """Trend of solve time and success per backend across the runs of the history table."""
+def history_blocks(history: pd.DataFrame, trends: dict[str, list]) -> list:
+    """Trend of solve time and success per backend across the runs of the history table
+    (``trends``: each problem's trend figure, drawn by :func:`figure_jobs`'s job)."""
     blocks = [Heading(2, "History"),
               Text(f"{_count(history['run_id'].nunique(), 'run')} of suite {history['suite'].iloc[0]} in the history table, "
                    "oldest first; each point is labelled with its commit.")]
@@ -101,8 +113,7 @@ def history_blocks(history: pd.DataFrame, out_dir: Path) -> list:
     blocks.append(document.table("history-runs", ["run", "started (UTC)", "commit"],
                                  [[r.run_id, r.started_utc, commit_label(r.git_commit, r.git_dirty)] for r in runs.itertuples()]))
     for problem in sorted(history["problem"].unique()):
-        path = trend(history, problem, out_dir)
-        blocks.append(Figure(f"{problem}: shifted geometric mean of solve time and success rate per backend across runs", path))
+        blocks += [Figure(title, path) for title, path in trends.get(problem, [])]
     return blocks
 
 
@@ -114,7 +125,7 @@ def compare_blocks(base_dir: Path, run_dir: Path) -> list:
 
 
 def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFrame | None,
-              out_dir: Path, base_dir: Path | None, run_dir: Path) -> list:
+              trends: dict, base_dir: Path | None, run_dir: Path) -> list:
     from ocsuite.benchmarks.claims import claims_table
 
     blocks = [Heading(1, f"Run {info.get('run_id', '?')}: suite {info.get('suite', '?')}"),
@@ -143,11 +154,54 @@ def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFr
                     "(the known_limitations.toml of each paper package). 'not triaged' means no known cause covers the rows."),
                limitations_table(frame)]
     if history is not None and len(history):
-        blocks += history_blocks(history, out_dir)
+        blocks += history_blocks(history, trends)
     if base_dir is not None:
         blocks += compare_blocks(base_dir, run_dir)
     blocks += [Heading(2, "Environment"), environment_table(info)]
     return blocks
+
+
+def _profile_figure(profile: pd.DataFrame, problem: str, out_dir: Path) -> list:
+    figure = performance_profile(profile, problem, out_dir)
+    return [figure] if figure is not None else []
+
+
+def _trend_figure(history: pd.DataFrame, problem: str, out_dir: Path) -> list:
+    return [(f"{problem}: shifted geometric mean of solve time and success rate per backend across runs",
+             trend(history, problem, out_dir))]
+
+
+def _artifacts_digest(run_dir: Path, rows: pd.DataFrame) -> str:
+    names = sorted({a for a in rows["artifact"] if isinstance(a, str)}) if "artifact" in rows else []
+    return cache.digest(*((name, file_digest(Path(run_dir) / name)) for name in names))
+
+
+# what the harness measured: a problem's figures draw answers, not these, so a new run of
+# the same code and answers finds its figures drawn
+MEASURED = ["run_id", "build_time_s", "solve_time_s", "smooth_time_s", "wall_time_s", "backend_solve_time_s"]
+
+
+def figure_jobs(frame: pd.DataFrame, run_dir: Path, out_dir: Path, profiles: dict,
+                history: pd.DataFrame | None) -> list[tuple[str, tuple, partial]]:
+    """(name, inputs, draw) of every drawing: a problem's own figures (its rows but their
+    ``MEASURED`` columns, the arrays they name, the planned instances and the package's
+    code), its performance profile and its trend."""
+    import ocsuite.problems
+
+    shared = cache.source_hash(Path(ocsuite.problems.__file__).parent)
+    cases = file_digest(Path(run_dir) / "cases.json")
+    jobs = []
+    for problem in sorted(set(frame["problem"])):
+        if problem in problem_names():
+            rows = frame[frame["problem"] == problem]
+            spec = get_problem(problem)
+            inputs = (frame_digest(rows.drop(columns=MEASURED, errors="ignore")), cases, _artifacts_digest(run_dir, rows), shared, cache.source_hash(spec.package_dir))
+            jobs.append((f"{problem}/figures", inputs, partial(spec.figures, rows, Path(run_dir), out_dir)))
+        jobs.append((f"{problem}/profile", (frame_digest(profiles[problem]),),
+                     partial(_profile_figure, profiles[problem], problem, out_dir)))
+    for problem in sorted(history["problem"].unique()) if history is not None and len(history) else []:
+        jobs.append((f"{problem}/trend", (frame_digest(history), problem), partial(_trend_figure, history, problem, out_dir)))
+    return jobs
 
 
 def write_report(run_dir: Path, out: Path | None = None, base: Path | None = None) -> Path:
@@ -160,21 +214,31 @@ def write_report(run_dir: Path, out: Path | None = None, base: Path | None = Non
         raise InputError(f"--out: {out_dir} is (inside) a file; expected a directory")
     history = read_history(Path(run_dir), info)
     out_dir.mkdir(parents=True, exist_ok=True)
-    figures = {problem: get_problem(problem).figures(frame, Path(run_dir), out_dir)
-               for problem in sorted(set(frame["problem"])) if problem in problem_names()}
     profiles = {problem: performance_profiles(frame[frame["problem"] == problem], PROFILE_TAUS)
                 for problem in sorted(set(frame["problem"]))}
-    for problem, profile in profiles.items():
-        figure = performance_profile(profile, problem, out_dir)
-        if figure is not None:
-            figures.setdefault(problem, []).append(figure)
-    blocks = blocks_of(frame, info, figures, history, out_dir, base, Path(run_dir))
-    document.write_tables(blocks, out_dir / "tables")
-    for problem, profile in profiles.items():  # the data of each profile figure
-        if len(profile):
-            profile.to_csv(out_dir / "tables" / f"{problem}_performance_profile.csv", index=False, float_format="%.6g")
-    title = f"ocsuite: run {info.get('run_id', '?')}, suite {info.get('suite', '?')}"
-    (out_dir / "report.html").write_text(document.to_html(blocks, title))
-    path = out_dir / "report.md"
-    path.write_text(document.to_markdown(blocks))
+    jobs = figure_jobs(frame, Path(run_dir), out_dir, profiles, history)
+    with tqdm(total=len(jobs) + 2, desc="report", unit="step", file=sys.stderr, disable=None, leave=False) as progress:
+        drawn = {}
+        for name, inputs, draw in jobs:
+            progress.set_postfix_str(name, refresh=True)
+            drawn[name] = cached_figures(name, inputs, draw, out_dir)
+            progress.update()
+        figures = {p: drawn.get(f"{p}/figures", []) + drawn[f"{p}/profile"] for p in profiles}
+        trends = {name.split("/")[0]: found for name, found in drawn.items() if name.endswith("/trend")}
+        progress.set_postfix_str("tables and claims", refresh=True)
+        blocks = blocks_of(frame, info, figures, history, trends, base, Path(run_dir))
+        document.write_tables(blocks, out_dir / "tables")
+        for problem, profile in profiles.items():  # the data of each profile figure
+            if len(profile):
+                profile.to_csv(out_dir / "tables" / f"{problem}_performance_profile.csv", index=False, float_format="%.6g")
+        path = out_dir / "report.md"
+        path.write_text(document.to_markdown(blocks))
+        progress.update()
+        progress.set_postfix_str("page", refresh=True)
+        # the page draws the profiles and trends itself, interactive
+        harness = {path for name, found in drawn.items() if not name.endswith("/figures") for _, path in found}
+        page = [b for b in blocks if not (isinstance(b, Figure) and b.path in harness)]
+        title = f"ocsuite: run {info.get('run_id', '?')}, suite {info.get('suite', '?')}"
+        (out_dir / "report.html").write_text(document.to_html(page, title, dashboard_data(frame, profiles, history)))
+        progress.update()
     return path

@@ -16,6 +16,12 @@ def run_cli(*args: str, plugins: str = "", cwd: Path | None = None, timeout: flo
                           env=env, capture_output=True, text=True, timeout=timeout)
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _own_cache(tmp_path_factory):
+    """The suite's own disk cache (``ocsuite.problems.cache``): nothing read from the user's."""
+    os.environ["OCSUITE_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
+
+
 @pytest.fixture(scope="module")
 def instances():
     from ocsuite.problems.instances import load_instance_file

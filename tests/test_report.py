@@ -43,11 +43,23 @@ def _files(directory):
     return sorted(p.relative_to(directory) for p in directory.rglob("*") if p.is_file())
 
 
-def test_report_twice_gives_identical_files(run_dir, tmp_path):
-    first, second = tmp_path / "first", tmp_path / "second"
-    for out in (first, second):
+@pytest.fixture(scope="module")
+def report_dir(run_dir, tmp_path_factory):
+    """The report of ``run_dir``, written with an empty figure and model cache."""
+    out = tmp_path_factory.mktemp("report") / "first"
+    with pytest.MonkeyPatch.context() as env:
+        env.setenv("OCSUITE_CACHE_DIR", str(out.parent / "cache"))
         proc = run_cli("report", str(run_dir), "--out", str(out))
-        assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""  # no progress line where stderr is no terminal (a CI log)
+    return out
+
+
+def test_report_twice_gives_identical_files(run_dir, report_dir, tmp_path, monkeypatch):
+    first, second = report_dir, tmp_path / "second"
+    monkeypatch.setenv("OCSUITE_CACHE_DIR", str(first.parent / "cache"))  # warm: the figures are read back
+    proc = run_cli("report", str(run_dir), "--out", str(second))
+    assert proc.returncode == 0, proc.stderr
     names = _files(first)
     assert names == _files(second)
     kinds = {p.suffix for p in names}
@@ -62,44 +74,127 @@ def test_report_twice_gives_identical_files(run_dir, tmp_path):
     assert (first / "tables" / "claims.csv").is_file() and (first / "tables" / "stiffness_shaping-backends.csv").is_file()
 
 
-def test_committed_results_match_the_committed_baseline(tmp_path):
-    baseline = REPO / "results" / "baseline"
-    assert (baseline / "run.json").is_file(), "results/baseline is the committed run the results are made from"
-    out = tmp_path / "results"
-    shutil.copy(REPO / "results" / "history.csv", tmp_path / "history.csv")
-    shutil.copytree(baseline, tmp_path / "baseline")  # the history table sits beside the run, as in results/
-    proc = run_cli("report", str(tmp_path / "baseline"), "--out", str(out))
+def _regenerate(results: Path, tmp_path: Path) -> Path:
+    """The README's ``ocsuite report results/baseline --out results/``, into a fresh directory
+    (the history table beside the run, as in results/)."""
+    work = tmp_path / "work"
+    work.mkdir()
+    if (results / "history.csv").is_file():
+        shutil.copy(results / "history.csv", work / "history.csv")
+    shutil.copytree(results / "baseline", work / "baseline")
+    out = tmp_path / "regenerated"
+    proc = run_cli("report", str(work / "baseline"), "--out", str(out))
     assert proc.returncode == 0, proc.stderr
-    generated = [p for p in _files(out) if p.suffix in (".md", ".csv")]
-    assert len(generated) > 10
+    return out
+
+
+def _assert_results_match(results: Path, committed: set[Path], out: Path) -> None:
+    """What results/ holds: the Markdown, the CSV tables and the PNGs of the regenerated
+    report, the Markdown and CSV byte for byte; not the HTML page (several MB: the nightly
+    job publishes it as an artifact)."""
+    generated = set(_files(out))
+    assert Path("report.html") in generated and Path("report.html") not in committed
+    kept = {p for p in generated if p.suffix in (".md", ".csv", ".png")}
+    assert len(kept) > 10
+    assert not kept - committed, f"generated but not committed: {sorted(kept - committed)}"
+    assert committed - kept <= {Path("README.md"), Path("history.csv")}, f"committed, no longer generated: {sorted(committed - kept)}"
+    for name in sorted(kept):
+        if name.suffix != ".png":  # PNGs are the same bytes only with the same matplotlib
+            assert (out / name).read_bytes() == (results / name).read_bytes(), f"results/{name} differs"
+
+
+def test_committed_results_match_the_committed_baseline(tmp_path):
+    results = REPO / "results"
+    assert (results / "baseline" / "run.json").is_file(), "results/baseline is the committed run the results are made from"
     # the committed files only: whatever else lies in results/ (a run of the Quickstart) is not ours to judge
     listed = subprocess.run(["git", "ls-files", "-z", "results"], cwd=REPO, capture_output=True, text=True, check=True)
     committed = {Path(name).relative_to("results") for name in listed.stdout.split("\0")
-                 if name and Path(name).suffix in (".csv", ".md") and "baseline" not in Path(name).parts}
+                 if name and "baseline" not in Path(name).parts}
     assert committed, "git lists no committed results"
-    for name in generated:
-        assert name in committed, f"results/{name} is generated but not committed"
-        assert (out / name).read_bytes() == (REPO / "results" / name).read_bytes(), f"results/{name} differs"
-    assert committed - set(generated) <= {Path("README.md"), Path("history.csv")}
+    _assert_results_match(results, committed, _regenerate(results, tmp_path))
 
 
+def test_results_of_a_fresh_run_follow_the_same_rules(run_dir, tmp_path):
+    """The same check on a small run laid out as results/, committed as .gitignore lets it be."""
+    results = tmp_path / "results"
+    shutil.copytree(run_dir, results / "baseline")
+    proc = run_cli("report", str(results / "baseline"), "--out", str(results))
+    assert proc.returncode == 0, proc.stderr
+    names = [p for p in _files(results) if "baseline" not in p.parts]
+    ignored = subprocess.run(["git", "check-ignore", "--no-index", "--stdin"], cwd=REPO, capture_output=True, text=True,
+                             input="".join(f"results/{p}\n" for p in names)).stdout.split()
+    committed = {p for p in names if f"results/{p}" not in ignored}
+    assert ignored == ["results/report.html"]
+    _assert_results_match(results, committed, _regenerate(results, tmp_path))
+
+
+# Run in the page (headless Chromium, network disabled) once it has loaded: it records what
+# the plots show, hovers a point of the solve-time plot, changes the problem and backend
+# selectors and the URL's fragment, sorts and filters a table, then writes a JSON summary
+# into the DOM for --dump-dom.
 CHECK_SCRIPT = """<script>
 window.__errors = [];
 window.addEventListener("error", function (e) {
   window.__errors.push(e.message || ("failed to load " + (e.target && (e.target.src || e.target.href))));
 }, true);
-window.addEventListener("load", function () {
-  var images = Array.prototype.slice.call(document.images);
-  var shown = images.filter(function (i) {
-    return i.complete && i.naturalWidth > 0 && i.getBoundingClientRect().width > 0;
+function __state() {
+  var plots = {};
+  document.querySelectorAll(".plot").forEach(function (div) {
+    plots[div.id] = {shown: !div.parentElement.hidden, svg: div.querySelectorAll(".main-svg").length,
+      title: div.layout && div.layout.title ? div.layout.title.text : null,
+      backends: (div.data || []).map(function (t) { return t.meta ? t.meta.backend : null; })};
   });
-  var out = document.createElement("pre");
-  out.id = "ocsuite-check";
-  out.textContent = JSON.stringify({images: images.length, shown: shown.length,
-    tables: document.querySelectorAll("table").length, rows: document.querySelectorAll("tbody tr").length,
-    headings: document.querySelectorAll("h2").length, errors: window.__errors});
-  document.body.appendChild(out);
+  var sections = Array.prototype.filter.call(document.querySelectorAll("[data-section-problem]"),
+    function (s) { return !s.hidden; }).map(function (s) { return s.getAttribute("data-section-problem"); });
+  var rows = Array.prototype.filter.call(document.querySelectorAll("table[data-name=known-limitations] tbody tr, table[data-name=claims] tbody tr"),
+    function (r) { return !r.hidden; }).map(function (r) { return r.getAttribute("data-problem") + "/" + (r.getAttribute("data-backend") || ""); });
+  return {problem: document.getElementById("select-problem").value, backend: document.getElementById("select-backend").value,
+    settings: document.getElementById("select-settings").value, plots: plots, sections: sections, rows: rows, hash: location.hash};
+}
+function __select(id, value) {
+  var s = document.getElementById(id); s.value = value; s.dispatchEvent(new Event("change"));
+}
+window.addEventListener("load", function () {
+  var out = {initial: __state()};
+  var times = document.getElementById("plot-times");
+  out.hovertext = times.data[0].hovertext[0];
+  // the mouse over the first point drawn
+  var r = times.querySelector(".trace.boxes .points path.point").getBoundingClientRect();
+  times.querySelector(".nsewdrag").dispatchEvent(new MouseEvent("mousemove",
+    {bubbles: true, clientX: r.left + r.width / 2, clientY: r.top + r.height / 2, view: window}));
+  setTimeout(function () { __rest(out, times); }, 100);
 });
+function __rest(out, times) {
+  out.hoverlabel = Array.prototype.map.call(times.querySelectorAll(".hoverlayer .hovertext"), function (g) { return g.textContent; });
+  var problems = Array.prototype.map.call(document.getElementById("select-problem").options, function (o) { return o.value; });
+  out.problems = problems;
+  __select("select-problem", problems[problems.length - 1]);
+  out.other_problem = __state();
+  var backends = Array.prototype.map.call(document.getElementById("select-backend").options, function (o) { return o.value; });
+  __select("select-backend", backends[1]);
+  out.one_backend = __state();
+  // a table: sort on its first column (twice: descending), filter its rows
+  var table = document.querySelector("section:not([hidden]) table[data-name$=-backends]");
+  var th = table.querySelector("th");
+  th.click(); th.click();
+  out.sorted = Array.prototype.map.call(table.tBodies[0].rows, function (r) { return r.cells[0].textContent; });
+  __select("select-backend", "");
+  var input = table.parentElement.querySelector("input.filter");
+  input.value = out.sorted[0]; input.dispatchEvent(new Event("input"));
+  out.filtered = Array.prototype.filter.call(table.tBodies[0].rows, function (r) { return !r.hidden; }).map(function (r) { return r.cells[0].textContent; });
+  out.count = table.parentElement.querySelector(".count").textContent;
+  window.addEventListener("hashchange", function () {
+    out.from_hash = __state();
+    out.resources = performance.getEntriesByType("resource").map(function (e) { return e.name; })
+      .filter(function (n) { return n.indexOf("data:") !== 0; });
+    out.errors = window.__errors;
+    var pre = document.createElement("pre");
+    pre.id = "ocsuite-check";
+    pre.textContent = JSON.stringify(out);
+    document.body.appendChild(pre);
+  });
+  location.hash = "#problem=" + problems[0] + "&backend=" + encodeURIComponent(out.initial.plots["plot-times"].backends[0]);
+}
 </script>"""
 
 
@@ -112,13 +207,12 @@ def _chromium():
     return path
 
 
-def test_html_report_loads_in_a_headless_browser(run_dir, tmp_path):
+def test_dashboard_in_a_headless_browser(report_dir, tmp_path):
     chromium = _chromium()
-    out = tmp_path / "report"
-    proc = run_cli("report", str(run_dir), "--out", str(out))
-    assert proc.returncode == 0, proc.stderr
-    page = (out / "report.html").read_text()
-    assert "src=\"data:image/png;base64," in page and "<link" not in page  # self-contained
+    page = (report_dir / "report.html").read_text()
+    # self-contained: Plotly once, inline; figures as data URIs; nothing fetched
+    assert page.count("<script") == 3 and page.count("* plotly.js v") == 1 and "<link" not in page and 'src="http' not in page
+    assert 'src="data:image/png;base64,' in page
     # the page alone, away from its PNGs: it must not need them
     probe = tmp_path / "alone" / "page.html"
     probe.parent.mkdir()
@@ -126,17 +220,41 @@ def test_html_report_loads_in_a_headless_browser(run_dir, tmp_path):
     browser = subprocess.run(
         [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
          "--disable-background-networking", "--disable-component-update", "--no-first-run",
-         f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=10000", "--dump-dom", probe.as_uri()],
-        capture_output=True, text=True, timeout=120)
+         "--host-resolver-rules=MAP * ~NOTFOUND", "--enable-logging=stderr", "--v=0",
+         f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=20000", "--dump-dom", probe.as_uri()],
+        capture_output=True, text=True, timeout=180)
     assert browser.returncode == 0, browser.stderr[-2000:]
+    assert "Uncaught" not in browser.stderr and "CONSOLE" not in browser.stderr, browser.stderr[-3000:]
     found = re.search(r'<pre id="ocsuite-check">(.*?)</pre>', browser.stdout, re.S)
     assert found, browser.stdout[-2000:]
     check = json.loads(html.unescape(found.group(1)))
-    assert check["errors"] == []
-    assert check["images"] == page.count("<img ") and check["images"] >= 5
-    assert check["shown"] == check["images"]
-    assert check["tables"] == page.count("<table ") and check["tables"] >= 15 and check["rows"] > 40
-    assert check["headings"] >= 7
+    assert check["errors"] == [] and check["resources"] == []
+    problems = ["accommodation_region", "impulse_scheduling", "inverse_accommodation", "slider_planning", "stiffness_shaping"]
+    assert check["problems"] == problems
+    first, other, one = check["initial"], check["other_problem"], check["one_backend"]
+    # every plot drawn for the first problem, and only its section of tables shown
+    assert first["problem"] == problems[0] and first["sections"] == [problems[0]]
+    assert all(first["plots"][f"plot-{name}"]["svg"] > 0 for name in ("times", "success", "objectives"))
+    # a point's hover text names its instance, repeat and status, in the data and in the label drawn
+    assert check["hovertext"].startswith("planar-coarse<br>") and "repeat 0" in check["hovertext"]
+    assert any("planar-coarse" in label for label in check["hoverlabel"]), check["hoverlabel"]
+    # the problem selector redraws every plot with the other problem's data
+    assert other["problem"] == problems[-1] and other["sections"] == [problems[-1]]
+    assert problems[-1] in other["plots"]["plot-times"]["title"]
+    assert set(other["plots"]["plot-times"]["backends"]) == {"casadi-ipopt", "casadi-sqpmethod"}
+    assert other["plots"]["plot-profile"]["shown"] and set(other["plots"]["plot-profile"]["backends"]) == {"casadi-ipopt", "casadi-sqpmethod"}
+    assert {r.split("/")[0] for r in other["rows"]} == {problems[-1]}  # claims and limitations of that problem only
+    # the backend selector keeps that backend's traces and rows
+    assert one["backend"] == "casadi-ipopt" and one["hash"].endswith("backend=casadi-ipopt")
+    for plot in one["plots"].values():
+        assert set(plot["backends"]) <= {"casadi-ipopt", None}
+    assert one["rows"] and all(r.endswith("/casadi-ipopt") or r.endswith("/") for r in one["rows"])
+    # sortable and filterable tables
+    assert check["sorted"] == sorted(check["sorted"], reverse=True)
+    assert check["filtered"] == [check["sorted"][0]] and check["count"].startswith("1 of ")
+    # a link's fragment selects the view
+    from_hash = check["from_hash"]
+    assert from_hash["problem"] == problems[0] and from_hash["backend"] == "scipy-highs" and from_hash["sections"] == [problems[0]]
 
 
 def test_markdown_escapes_what_input_can_hold():
@@ -167,3 +285,14 @@ def test_report_of_a_run_with_html_in_its_names(tmp_path):
     report = (out / "report.md").read_text()
     assert "&lt;img src=x onerror=alert(1)&gt;\\|&lt;script&gt;" in report
     assert "<img" not in report and "<script" not in report and "<b>" not in report
+
+
+def test_every_backend_keeps_its_own_colour():
+    from ocsuite.benchmarks.figures import BACKEND_ORDER, PALETTE, backend_colour
+    from ocsuite.solvers import backends
+
+    assert set(backends()) <= set(BACKEND_ORDER), "append a new backend to BACKEND_ORDER (never insert: colours would move)"
+    assert len(set(PALETTE)) == len(PALETTE) >= 40
+    colours = [backend_colour(name) for name in BACKEND_ORDER]
+    assert len(set(colours)) == len(colours) > 20 and colours[:2] == ["#1f77b4", "#ff7f0e"]
+    assert backend_colour("a-plugin") == backend_colour("a-plugin") in PALETTE[len(BACKEND_ORDER):]

@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from ocsuite.problems.cache import cached
+
 SIN60 = math.sin(math.radians(60.0))
 COS60 = 0.5
 
@@ -298,6 +300,7 @@ def dominant_fraction_exact(n: int) -> float:
     return 1.0 / multivariate_gamma(n, (n + 1) / 2.0)
 
 
+@cached  # 400k samples per report otherwise (the claims and the cone table)
 def dominant_fraction_sample(n: int, samples: int, seed: int = 0, tilt: float = 0.0,
                              batch: int = 100_000) -> tuple[float, float, float]:
     """Monte-Carlo estimate of the dominant fraction of the PSD slice with a 95% interval.

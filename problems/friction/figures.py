@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ocsuite.benchmarks.figures import backend_colour
 from ocsuite.benchmarks.figures import load_artifacts as _load
 from ocsuite.benchmarks.figures import pyplot as _pyplot
 from ocsuite.benchmarks.figures import safe_name
@@ -63,7 +64,7 @@ def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> lis
         fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.6 * len(panels)), sharex=True)
         for ax, (label, row, arrays) in zip(axes, panels):
             error = arrays["reference"] - arrays["position"]
-            ax.plot(arrays["t"], error, lw=0.8)
+            ax.plot(arrays["t"], error, lw=0.8, color=backend_colour(row.backend))
             ax.axhspan(-row.metric_dead_zone, row.metric_dead_zone, color="tab:green", alpha=0.2, label="dead zone")
             ax.set_ylim(-4 * row.metric_d1, 4 * row.metric_d1)
             ax.set_ylabel("error")
@@ -79,7 +80,8 @@ def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> lis
         fig, ax = plt.subplots(figsize=(6, 3.6))
         bins = np.logspace(-9, -3, 40)
         for backend, g in sorted(draws.groupby("backend")):
-            ax.hist(g["metric_final_error"].clip(lower=1e-9), bins=bins, histtype="step", label=f"{backend} ({len(g)})")
+            ax.hist(g["metric_final_error"].clip(lower=1e-9), bins=bins, histtype="step", label=f"{backend} ({len(g)})",
+                    color=backend_colour(backend))
         ax.axvline(draws["metric_dead_zone"].iloc[0], color="0.4", ls="--", lw=1, label="dead zone (nominal)")
         ax.set_xscale("log")
         ax.set_xlabel("final |error|")

@@ -35,6 +35,7 @@ import numpy as np
 
 from ocsuite.problems.friction import lugre as friction
 from ocsuite.problems.base import Problem
+from ocsuite.problems.cache import cached
 from ocsuite.problems.errors import InputError
 from ocsuite.problems.formulation import PointToPoint, SampledTrajectory, Verification
 from ocsuite.problems.instances import Instance, check_count, file_schema, key_path, merged_instances
@@ -139,6 +140,7 @@ def expand(doc: dict, source: str) -> list[Instance]:
 
 # -- the control task -----------------------------------------------------------------------------
 @functools.lru_cache(maxsize=16)
+@cached  # 40 pulse simulations, the same for every report of the bundled controller
 def design(controller_items: tuple, nominal: tuple = ()) -> dict:
     """The displacement table (Fig. 6) and the derived d1, d2, switching bound and dead zone
     for the nominal plant (what the controllers know).

@@ -1,0 +1,126 @@
+// The dashboard of report.html: the problem, settings and backend selectors redraw every
+// plot and filter every table; tables sort on a click on their header and filter on the
+// text typed above them. The selection is kept in the URL's fragment
+// (#problem=...&settings=...&backend=...), so a link opens the same view.
+(function () {
+  "use strict";
+  var D = JSON.parse(document.getElementById("ocsuite-data").textContent);
+  var select = {problem: byId("select-problem"), settings: byId("select-settings"), backend: byId("select-backend")};
+  var CONFIG = {displaylogo: false, responsive: true};
+
+  function byId(id) { return document.getElementById(id); }
+
+  function fill(element, values, first) {
+    var keep = element.value;
+    element.textContent = "";
+    (first ? [first] : []).concat(values).forEach(function (v) {
+      var option = document.createElement("option");
+      option.value = v === first ? "" : v;
+      option.textContent = v;
+      element.appendChild(option);
+    });
+    element.value = values.indexOf(keep) >= 0 ? keep : (first ? "" : values[0]);
+  }
+
+  function fragment() {
+    var out = {};
+    location.hash.replace(/^#/, "").split("&").forEach(function (part) {
+      var kv = part.split("=");
+      if (kv.length === 2) out[decodeURIComponent(kv[0])] = decodeURIComponent(kv[1]);
+    });
+    return out;
+  }
+
+  function copy(value) { return JSON.parse(JSON.stringify(value)); }
+
+  function draw() {
+    var problem = D.problems[select.problem.value];
+    var figures = problem.settings[select.settings.value] || {};
+    var backend = select.backend.value;
+    D.plots.forEach(function (name) {
+      var div = byId("plot-" + name);
+      var figure = figures[name];
+      var data = figure ? figure.data.filter(function (t) { return !backend || !t.meta || t.meta.backend === backend; }) : [];
+      div.parentElement.hidden = !figure;
+      if (figure) Plotly.react(div, copy(data), copy(figure.layout), CONFIG);
+      else Plotly.purge(div);
+    });
+    document.querySelectorAll("[data-section-problem]").forEach(function (section) {
+      section.hidden = section.getAttribute("data-section-problem") !== select.problem.value;
+    });
+    document.querySelectorAll("table[data-name]").forEach(filterRows);
+    var state = ["problem", "settings", "backend"].map(function (k) {
+      return k + "=" + encodeURIComponent(select[k].value);
+    }).join("&");
+    if (location.hash !== "#" + state) history.replaceState(null, "", "#" + state);
+  }
+
+  function onProblem() {
+    var problem = D.problems[select.problem.value];
+    fill(select.settings, Object.keys(problem.settings).sort());
+    fill(select.backend, problem.backends, "all backends");
+  }
+
+  // a row is shown when it matches the selectors (where the table has their columns) and the filter text
+  function filterRows(table) {
+    var input = table.parentElement.querySelector("input.filter");
+    var words = input ? input.value.toLowerCase().split(/\s+/).filter(Boolean) : [];
+    var shown = 0, rows = table.tBodies[0] ? table.tBodies[0].rows : [];
+    Array.prototype.forEach.call(rows, function (row) {
+      var ok = ["problem", "settings", "backend"].every(function (k) {
+        var v = row.getAttribute("data-" + k);
+        return v === null || !select[k].value || v === select[k].value;
+      });
+      var text = ok && words.length ? row.textContent.toLowerCase() : "";
+      ok = ok && words.every(function (w) { return text.indexOf(w) >= 0; });
+      row.hidden = !ok;
+      if (ok) shown++;
+    });
+    var count = table.parentElement.querySelector(".count");
+    if (count) count.textContent = shown + " of " + rows.length + " rows";
+  }
+
+  function sortBy(table, column, th) {
+    var ascending = th.getAttribute("aria-sort") !== "ascending";
+    table.querySelectorAll("th").forEach(function (h) { h.removeAttribute("aria-sort"); });
+    th.setAttribute("aria-sort", ascending ? "ascending" : "descending");
+    var body = table.tBodies[0];
+    var rows = Array.prototype.slice.call(body.rows);
+    var key = function (row) { return row.cells[column] ? row.cells[column].textContent : ""; };
+    rows.sort(function (a, b) {
+      var x = key(a), y = key(b), nx = parseFloat(x), ny = parseFloat(y);
+      var order = !isNaN(nx) && !isNaN(ny) ? nx - ny : x.localeCompare(y, undefined, {numeric: true});
+      return ascending ? order : -order;
+    });
+    rows.forEach(function (row) { body.appendChild(row); });
+  }
+
+  document.querySelectorAll("table[data-name]").forEach(function (table) {
+    table.querySelectorAll("th").forEach(function (th, column) {
+      th.addEventListener("click", function () { sortBy(table, column, th); });
+    });
+    var input = table.parentElement.querySelector("input.filter");
+    if (input) input.addEventListener("input", function () { filterRows(table); });
+  });
+
+  // the selection a fragment names (#problem=...&settings=...&backend=...); missing or unknown parts keep the default
+  function apply(wanted) {
+    if (wanted.problem in D.problems) select.problem.value = wanted.problem;
+    onProblem();
+    if ("settings" in wanted) select.settings.value = wanted.settings;
+    if ("backend" in wanted) select.backend.value = wanted.backend;
+    if (select.settings.selectedIndex < 0) select.settings.selectedIndex = 0;
+    if (select.backend.selectedIndex < 0) select.backend.selectedIndex = 0;
+    draw();
+  }
+
+  fill(select.problem, Object.keys(D.problems).sort());
+  select.problem.addEventListener("change", function () { onProblem(); draw(); });
+  select.settings.addEventListener("change", draw);
+  select.backend.addEventListener("change", draw);
+  window.addEventListener("hashchange", function () {
+    var wanted = fragment();
+    if (wanted.problem) apply(wanted);
+  });
+  apply(fragment());
+})();
