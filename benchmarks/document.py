@@ -134,7 +134,7 @@ input.filter { font-size: 0.85em; margin-top: 0.3em; }
 .plots { display: grid; grid-template-columns: repeat(auto-fit, minmax(38em, 1fr)); gap: 0.5em; }
 .plot { border: 1px solid #ddd; min-height: 380px; }
 """
-LONG_TABLE = 15  # rows: a longer table is folded into a <details> element
+LONG_TABLE = 40  # rows: a longer table is folded into a <details> element
 # columns whose values the dashboard's selectors filter rows by
 SELECTED_COLUMNS = ("problem", "settings", "backend")
 

@@ -81,7 +81,8 @@ def limitations_frame(frame: pd.DataFrame, limitations: tuple[dict, ...] | None 
         failed = cell[~cell["success"]]
         if failed.empty:
             continue
-        ids = [(covering(r, limitations) or {}).get("id", "") for r in failed.itertuples()]
+        keys = failed[["problem", "backend", "settings", "instance", "formulation", "status"]]  # what covering() reads (faster)
+        ids = [(covering(r, limitations) or {}).get("id", "") for r in keys.itertuples()]
         for lid, rows in failed.groupby(pd.Series(ids, index=failed.index), sort=True):
             item = next((x for x in limitations if x["id"] == lid), None)
             statuses = rows["status"].value_counts()

@@ -35,7 +35,7 @@ from ocsuite.benchmarks.figures import (PROFILE_TAUS, cached_figures, commit_lab
                                         performance_profile, trend)
 from ocsuite.benchmarks.history import read_history
 from ocsuite.benchmarks.limitations import limitations_table
-from ocsuite.benchmarks.store import load_results
+from ocsuite.benchmarks.store import RunStore, load_results
 from ocsuite.problems import cache, get_problem, problem_names
 from ocsuite.problems.errors import InputError
 from ocsuite.solvers.base import STATUSES, SUCCESS_STATUSES
@@ -189,13 +189,14 @@ def figure_jobs(frame: pd.DataFrame, run_dir: Path, out_dir: Path, profiles: dic
     import ocsuite.problems
 
     shared = cache.source_hash(Path(ocsuite.problems.__file__).parent)
-    cases = file_digest(Path(run_dir) / "cases.json")
+    # the planned instance files by their SHA-256 (cases.json itself names the run)
+    planned = cache.digest(sorted((n, s.sha256) for n, s in RunStore(Path(run_dir)).sources().items()))
     jobs = []
     for problem in sorted(set(frame["problem"])):
         if problem in problem_names():
             rows = frame[frame["problem"] == problem]
             spec = get_problem(problem)
-            inputs = (frame_digest(rows.drop(columns=MEASURED, errors="ignore")), cases, _artifacts_digest(run_dir, rows), shared, cache.source_hash(spec.package_dir))
+            inputs = (frame_digest(rows.drop(columns=MEASURED, errors="ignore")), planned, _artifacts_digest(run_dir, rows), shared, cache.source_hash(spec.package_dir))
             jobs.append((f"{problem}/figures", inputs, partial(spec.figures, rows, Path(run_dir), out_dir)))
         jobs.append((f"{problem}/profile", (frame_digest(profiles[problem]),),
                      partial(_profile_figure, profiles[problem], problem, out_dir)))
@@ -241,4 +242,5 @@ def write_report(run_dir: Path, out: Path | None = None, base: Path | None = Non
         title = f"ocsuite: run {info.get('run_id', '?')}, suite {info.get('suite', '?')}"
         (out_dir / "report.html").write_text(document.to_html(page, title, dashboard_data(frame, profiles, history)))
         progress.update()
+    cache.prune()
     return path

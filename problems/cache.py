@@ -6,7 +6,8 @@ function's module and name, its arguments, the ocsuite version and the source fi
 the function's package, so an edited model is recomputed rather than read back. Entries
 live under ``$OCSUITE_CACHE_DIR``, else ``$XDG_CACHE_HOME/ocsuite``, else
 ``~/.cache/ocsuite``, and are shared by every run and process of the user. A cache that
-cannot be read or written is skipped: the value is computed as if it were cold.
+cannot be read or written is skipped: the value is computed as if it were cold. Each
+report deletes the entries that no report has used for 30 days (:func:`prune`).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import os
 import pickle
 import sys
 import tempfile
+import time
 from pathlib import Path
 from typing import Callable, TypeVar
 
@@ -55,8 +57,11 @@ def _path(kind: str, key: str) -> Path:
 
 
 def load(kind: str, key: str) -> bytes | None:
+    path = _path(kind, key)
     try:
-        return _path(kind, key).read_bytes()
+        data = path.read_bytes()
+        os.utime(path)  # used: kept by prune()
+        return data
     except OSError:
         return None
 
@@ -71,6 +76,17 @@ def store(kind: str, key: str, data: bytes) -> None:
         os.replace(fh.name, path)
     except OSError:
         pass
+
+
+def prune(max_age_days: float = 30.0) -> None:
+    """Delete the entries not used for ``max_age_days`` (a nightly job's figures are new every night)."""
+    limit = time.time() - max_age_days * 86400
+    for path in cache_dir().glob("*/*/*"):
+        try:
+            if path.stat().st_mtime < limit:
+                path.unlink()
+        except OSError:
+            pass
 
 
 def cached(fn: Callable[..., T]) -> Callable[..., T]:

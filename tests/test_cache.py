@@ -1,5 +1,8 @@
 """The disk cache of model facts and figures (``ocsuite.problems.cache``)."""
 
+import os
+import time
+
 from ocsuite.benchmarks.figures import cached_figures
 from ocsuite.problems import cache
 
@@ -33,6 +36,16 @@ def test_a_cache_that_cannot_be_written_or_read_is_skipped(tmp_path, monkeypatch
         if entry.is_file():
             entry.write_bytes(b"not a pickle")
     assert square(5) == 25 and CALLS[-2:] == [5, 5]
+
+
+def test_entries_unused_for_a_month_are_pruned(tmp_path, monkeypatch):
+    monkeypatch.setenv("OCSUITE_CACHE_DIR", str(tmp_path))
+    cache.store("values", "ab" * 32, b"old")
+    cache.store("values", "cd" * 32, b"new")
+    old = next(tmp_path.rglob("abab*"))
+    os.utime(old, (time.time() - 40 * 86400,) * 2)
+    cache.prune()
+    assert not old.exists() and cache.load("values", "cd" * 32) == b"new"
 
 
 def test_the_key_holds_the_source(tmp_path):
