@@ -36,8 +36,8 @@ def _num(value: float, digits: int = 6) -> float | None:
 
 
 def _layout(title: str, **axes) -> dict:
-    return {"title": {"text": _e(title), "font": {"size": 13}, "x": 0.01, "xanchor": "left"}, "height": 380, "margin": {"l": 60, "r": 10, "t": 40, "b": 60},
-            "hovermode": "closest", "legend": {"font": {"size": 10}}, **axes}
+    return {"title": {"text": _e(title), "font": {"size": 13}, "x": 0.01, "xanchor": "left"}, "height": 380,
+            "margin": {"l": 60, "r": 10, "t": 40, "b": 60}, "hovermode": "closest", "legend": {"font": {"size": 10}}, **axes}
 
 
 def _trace(backend: str, **fields) -> dict:

@@ -196,7 +196,8 @@ def figure_jobs(frame: pd.DataFrame, run_dir: Path, out_dir: Path, profiles: dic
         if problem in problem_names():
             rows = frame[frame["problem"] == problem]
             spec = get_problem(problem)
-            inputs = (frame_digest(rows.drop(columns=MEASURED, errors="ignore")), planned, _artifacts_digest(run_dir, rows), shared, cache.source_hash(spec.package_dir))
+            inputs = (frame_digest(rows.drop(columns=MEASURED, errors="ignore")), planned, _artifacts_digest(run_dir, rows),
+                      shared, cache.source_hash(spec.package_dir))
             jobs.append((f"{problem}/figures", inputs, partial(spec.figures, rows, Path(run_dir), out_dir)))
         jobs.append((f"{problem}/profile", (frame_digest(profiles[problem]),),
                      partial(_profile_figure, profiles[problem], problem, out_dir)))
@@ -237,7 +238,7 @@ def write_report(run_dir: Path, out: Path | None = None, base: Path | None = Non
         progress.update()
         progress.set_postfix_str("page", refresh=True)
         # the page draws the profiles and trends itself, interactive
-        harness = {path for name, found in drawn.items() if not name.endswith("/figures") for _, path in found}
+        harness = {png for name, found in drawn.items() if not name.endswith("/figures") for _, png in found}
         page = [b for b in blocks if not (isinstance(b, Figure) and b.path in harness)]
         title = f"ocsuite: run {info.get('run_id', '?')}, suite {info.get('suite', '?')}"
         (out_dir / "report.html").write_text(document.to_html(page, title, dashboard_data(frame, profiles, history)))
