@@ -22,6 +22,12 @@ jobs:
           path: results/runs/history.csv
           key: ocsuite-history-${{ github.run_id }}
           restore-keys: ocsuite-history-
+      # the report's figures and model facts of earlier nights (ocsuite.problems.cache): unchanged ones are not redrawn
+      - uses: actions/cache/restore@v4
+        with:
+          path: ~/.cache/ocsuite
+          key: ocsuite-report-cache-${{ github.run_id }}
+          restore-keys: ocsuite-report-cache-
       - name: nightly suite, comparison and report
         env:
           OCSUITE_OUT: results/runs/nightly
@@ -31,6 +37,11 @@ jobs:
         with:
           path: results/runs/history.csv
           key: ocsuite-history-${{ github.run_id }}
+      - uses: actions/cache/save@v4
+        if: always()
+        with:
+          path: ~/.cache/ocsuite
+          key: ocsuite-report-cache-${{ github.run_id }}
       - uses: actions/upload-artifact@v4
         if: always()
         with:
