@@ -193,6 +193,7 @@ def to_html(blocks: list, title: str, dashboard: dict | None = None) -> str:
     """The page. With ``dashboard`` (:func:`benchmarks.dashboard.dashboard_data`), the page
     opens with its plots and selectors, and each problem's blocks (a level-2 heading with
     the problem's name and what follows it) form a section shown when it is selected."""
+    dashboard = dashboard if dashboard and dashboard["problems"] else None  # a run without rows has nothing to select
     problems = set(dashboard["problems"]) if dashboard else set()
     toc, body, open_section, placed = [], [], False, dashboard is None
     for index, block in enumerate(blocks):

@@ -285,6 +285,8 @@ def test_report_of_a_run_with_html_in_its_names(tmp_path):
     report = (out / "report.md").read_text()
     assert "&lt;img src=x onerror=alert(1)&gt;\\|&lt;script&gt;" in report
     assert "<img" not in report and "<script" not in report and "<b>" not in report
+    page = (out / "report.html").read_text()  # the names reach the page's tables, data and selectors inert
+    assert "<img src=x" not in page and page.count("<script") == 3 and "<b>" not in page
 
 
 def test_every_backend_keeps_its_own_colour():
