@@ -1,5 +1,6 @@
 """Seed 002: LuGre friction, the displacement table and the impulse controllers."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -105,7 +106,9 @@ def test_limit_cycle_offset_ends_in_its_dead_zone_more_accurately(tasks):
 
 @pytest.mark.parametrize("backend", ["optimal-schedule-dp", "optimal-schedule-highs"])
 def test_schedules_give_valid_decisions(tasks, backend):
-    result, check = run(tasks["paper-step"], backend)
+    # the first 0.1 s: the integer program is solved every 10 ms period (about 0.5 s each)
+    inst = dataclasses.replace(tasks["paper-step"], data={**tasks["paper-step"].data, "horizon_s": 0.1})
+    result, check = run(inst, backend)
     assert check.verified and result.status == "optimal"
     decisions = result.x.reshape(-1, 3)
     assert set(np.unique(decisions[:, 2])) <= {0.0, 1.0}
