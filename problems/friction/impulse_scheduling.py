@@ -1,9 +1,10 @@
 """Impulse-width scheduling for a PID + impulse controller under LuGre friction (van Duin et al.).
 
 A unit mass with LuGre friction (eqs. 1-4, :mod:`problems.friction`) must reach a
-position step. The hybrid controller of Fig. 3 runs a PID at 2 kHz and, every impulse
-period tau_s = 10 ms, adds a rectangular pulse of fixed height |f_p| > F_s and a width on
-a grid of increments (a multiple of the 0.5 ms control sample). What a controller
+position step. The hybrid controller of Fig. 3 runs a PID at the control rate (4 kHz in
+the bundled file) and, every impulse period tau_s = 10 ms, adds a rectangular pulse of
+fixed height |f_p| > F_s and a width on a grid of increments (a multiple of the control
+sample, 0.25 ms in the bundled file). What a controller
 backend decides, once per impulse period, is the pulse: its width, its sign and whether
 the controller is enabled at all (kind ``control``).
 

@@ -18,8 +18,8 @@ integrated with classical RK4 at a fixed substep (20 us by default, 25 substeps 
 control samples, so a fixed step that divides the sample never straddles a pulse edge;
 the pulse displacements agree with scipy's Radau at tight tolerance to within 3e-6
 relative for plastic widths (8e-6 for a 0.5 ms pulse, whose displacement is 30 times
-smaller; the tests assert 1e-5). numba is chosen because the whole inner loop (plant substeps and the 2 kHz
-PID) runs compiled while the impulse-level decisions, which solvers make at 100 Hz, stay
+smaller; the tests assert 1e-5). numba is chosen because the whole inner loop (plant
+substeps and the PID) runs compiled while the impulse-level decisions, which solvers make at 100 Hz, stay
 in Python; a compiled CasADi function would need a C compiler at run time for the same
 speed.
 """
