@@ -4,6 +4,8 @@ pair builds, solves the problem's smoke instance, is verified by the problem, an
 row that fits the row schema. A backend may fail to solve (a row says so); it may not
 break the interface."""
 
+import dataclasses
+
 import jsonschema
 import pytest
 
@@ -20,7 +22,13 @@ def _smoke_instance(problem: Problem):
     path = problem.package_dir / problem.instance_files[0]
     instances = load_instance_file(path)
     wanted = problem.smoke_instance or instances[0].name
-    return next(i for i in instances if i.name == wanted)
+    instance = next(i for i in instances if i.name == wanted)
+    if "horizon_s" in instance.data and "controller" in instance.data:
+        # a closed loop over five impulse periods: the interface is what is tested here, and
+        # the integer-program schedules solve one program a period (about 0.6 s each)
+        period = instance.data["controller"]["impulse_period_s"]
+        instance = dataclasses.replace(instance, data={**instance.data, "horizon_s": 5 * period})
+    return instance
 
 
 def _pairs():

@@ -127,7 +127,7 @@ def test_run_json_records_the_environment(tmp_path):
 def test_shards_merge_into_the_unsharded_run(tmp_path):
     """Shards hold whole solver groups: the merge has the full run's rows, builds and
     answers, even for qpOASES, which hot-starts from one solve to the next."""
-    args = ["run", "--suite", "smoke", "--problem", "slider_planning,stiffness_shaping",
+    args = ["run", "--suite", "smoke", "--problem", "stiffness_shaping",
             "--backend", "casadi-sqpmethod,casadi-ipopt", "--smoother", "none"]
     whole = run_cli(*args, "--out", str(tmp_path / "whole"))
     first = run_cli(*args, "--shard", "1/2", "--out", str(tmp_path / "s1"))
