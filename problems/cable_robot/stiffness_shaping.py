@@ -239,11 +239,14 @@ def expand(doc: dict, source: str) -> list[Instance]:
             "motion": inst["motion"],
             "description": inst.get("description", ""),
         }
-        axes = {axis: _axis_count(inst["grid_mm"][axis], source, where + ["grid_mm", axis]) for axis in ("x", "y")
-                if "grid_mm" in inst}
+        # the instances a grid and a set of directions expand to, counted before anything is allocated
+        grid_points = 1
+        if "grid_mm" in inst:
+            for axis in ("x", "y"):
+                grid_points *= _axis_count(inst["grid_mm"][axis], source, where + ["grid_mm", axis])
         turns = _axis_count(inst["directions_deg"], source, where + ["directions_deg"]) if "directions_deg" in inst else 1
-        if axes or turns > 1:  # before anything is allocated
-            check_count(source, where + ["grid_mm" if axes else "directions_deg"], axes.get("x", 1) * axes.get("y", 1) * turns,
+        if "grid_mm" in inst or turns > 1:
+            check_count(source, where + ["grid_mm" if "grid_mm" in inst else "directions_deg"], grid_points * turns,
                         "instances")
         if "point_mm" in inst:
             points = [([], tuple(inst["point_mm"]))]

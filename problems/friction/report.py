@@ -59,11 +59,12 @@ def displacement_table(frame: pd.DataFrame) -> list:
     instance = next(i for i in load_instance_file(bundled_file(im.PROBLEM.instance_files[0])) if i.name == "paper-step")
     d = im.design(tuple(sorted(instance.data["controller"].items())))
     rows = []
+    plastic = set(d["usable"].tolist())
+    labels = {int(d["usable"][0]): "d1", int(d["usable"][1]): "d2"}
     for k, width in enumerate(d["widths"]):
         rows.append([f"{width * d['sample'] * 1e3:g}", f"{d['table_peak'][k]:.4g}", f"{d['table_seen'][k]:.4g}",
                      f"{d['table'][k]:.4g}", f"{d['table_seen'][k] / d['table'][k]:.3f}",
-                     "yes" if k in d["usable"] else "no", {0: "d1", 1: "d2"}.get(list(d["usable"]).index(k), "")
-                     if k in d["usable"] else ""])
+                     "yes" if k in plastic else "no", labels.get(k, "")])
     return [Text("Displacement table (Fig. 6) of the bundled controller settings: each pulse from rest, "
                  "its peak, where it is when the next pulse is decided (one impulse period after it started) and at "
                  "rest; a width is plastic when it keeps more than half its peak at rest (Sec. 3.1)."),
