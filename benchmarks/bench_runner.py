@@ -20,7 +20,11 @@ b. Runner overhead per row: a ``--cases`` run of a cheap case (``qpsolvers-daqp`
 c. Fixed cost of the command line: a 1-case ``ocsuite run`` and ``ocsuite list``
    (subprocess wall time).
 d. ``ocsuite report`` of a ``smoke`` run (run once, with ``--jobs 2``, or ``--smoke-run
-   DIR``) and of the committed baseline (``results/baseline`` of a checkout, or ``--baseline``).
+   DIR``) and of the committed baseline (``results/baseline`` of a checkout, or ``--baseline``):
+   with an empty cache (``OCSUITE_CACHE_DIR``, see ``problems/cache.py``), and with the cache
+   an earlier report of the same run left (what a report after a run or a re-report sees).
+
+The commands of (c) and (d) run as subprocesses, bytecode caches on, after one untimed run.
 
 Every measurement is repeated ``--rounds`` times; the table gives the median, the min and
 the range over rounds. BLAS/OpenMP threads are pinned to 1 before numpy loads.
@@ -171,9 +175,16 @@ def command(*args: str) -> list[str]:
     return [str(script), *args] if script.is_file() else [sys.executable, "-m", "ocsuite", *args]
 
 
-def timed_command(*args: str) -> float | str:
+# as a user's shell runs the command: bytecode caches written and read (a machine that sets
+# PYTHONDONTWRITEBYTECODE recompiles ocsuite's sources at every start, 0.1 s)
+COMMAND_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+def timed_command(*args: str, cache_dir: Path | None = None) -> float | str:
+    """Wall time of the command in a subprocess; ``cache_dir``: its ``OCSUITE_CACHE_DIR``."""
+    env = COMMAND_ENV if cache_dir is None else {**COMMAND_ENV, "OCSUITE_CACHE_DIR": str(cache_dir)}
     t = time.perf_counter()
-    proc = subprocess.run(command(*args), capture_output=True, text=True)
+    proc = subprocess.run(command(*args), capture_output=True, text=True, env=env)
     elapsed = time.perf_counter() - t
     if proc.returncode != 0:
         return "exit {}: {}".format(proc.returncode, (proc.stderr.strip().splitlines() or [""])[-1][:120])
@@ -222,8 +233,10 @@ def main() -> None:
             lines.append(("   the same, of the medians over the rows", "ratio", [r["last_median"] / r["first_median"] for r in rounds]))
             lines.append(("   tables written at the end (once)", "ms", [r["tables"] * 1e3 for r in rounds]))
         if "c" not in skip:
+            timed_command("list")  # untimed: writes the bytecode caches, warms the file cache
             one = ("run", "--problem", "inverse_accommodation", "--instance", "paper-eq20", "--backend", "qpsolvers-daqp",
                    "--smoother", "none")
+            timed_command(*one, "--out", str(tmp / "one-warm-up"))
             lines.append(("c. ocsuite run, 1 case (subprocess)", "s",
                           [timed_command(*one, "--out", str(tmp / f"one-{k}")) for k in range(args.rounds)]))
             lines.append(("   ocsuite list (subprocess)", "s", [timed_command("list") for _ in range(args.rounds)]))
@@ -232,10 +245,14 @@ def main() -> None:
             if smoke is None:
                 smoke = tmp / "smoke"
                 subprocess.run(command("run", "--suite", "smoke", "--jobs", "2", "--out", str(smoke)), capture_output=True)
-            lines.append(("d. ocsuite report of a smoke run", "s",
-                          [timed_command("report", str(smoke), "--out", str(tmp / f"rs-{k}")) for k in range(args.rounds)]))
-            lines.append((f"   ocsuite report {args.baseline.name}", "s",
-                          [timed_command("report", str(args.baseline), "--out", str(tmp / f"rb-{k}")) for k in range(args.rounds)]))
+            for label, run in (("a smoke run", smoke), (args.baseline.name, args.baseline)):
+                cold = [timed_command("report", str(run), "--out", str(tmp / f"cold-{run.name}-{k}"),
+                                      cache_dir=tmp / f"cache-{run.name}-{k}") for k in range(args.rounds)]
+                lines.append((f"d. ocsuite report of {label}, empty cache", "s", cold))
+                warm = tmp / f"cache-{run.name}-0"  # filled by the first cold round
+                lines.append((f"   ocsuite report of {label}, cache of an earlier report", "s",
+                              [timed_command("report", str(run), "--out", str(tmp / f"warm-{run.name}-{k}"), cache_dir=warm)
+                               for k in range(args.rounds)]))
     print(f"{args.rounds} rounds; threads pinned to 1; (a) {args.repeats} timed solves per instance; (b) {args.cases} cases, 1 worker")
     width = max([len(m) for m, _, _ in lines] + [7])
     print(f"{'measure':{width}s} {'unit':5s} {'median':>9s} {'min':>9s}   min-max")

@@ -10,9 +10,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import datetime as _dt
+import importlib
 import os
 import shlex
 import sys
+import threading
 from dataclasses import replace
 from pathlib import Path
 
@@ -173,8 +175,8 @@ def _progress_bar(total: int):
 
 
 def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
-    from ocsuite.benchmarks.report import write_report
-    from ocsuite.benchmarks.runner import Interrupted, configure_log, deferred_signals, interruptible, log
+    from ocsuite.benchmarks import environment
+    from ocsuite.benchmarks.runner import Interrupted, configure_log, deferred_signals, interruptible, log, start_worker_server
 
     if args.jobs < 1:
         raise InputError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
@@ -185,6 +187,9 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     if (args.executor == "dask") != bool(args.scheduler):
         raise InputError("--scheduler: expected an address with --executor dask, and only with it")
 
+    if args.executor == "local":
+        environment.pin_threads()  # before the worker server starts: the workers inherit its environment
+        start_worker_server()
     pending = _resume_plan(args, argv) if args.resume else _new_plan(args, argv)
     store = None
     try:
@@ -197,6 +202,8 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
                     log.warning(warning)
                     print(f"ocsuite: warning: {warning}", file=sys.stderr)
                 bar, update = _progress_bar(len(cases))
+                # the report's imports (pandas and its tables: 0.4 s) load while the workers solve
+                threading.Thread(target=importlib.import_module, args=("ocsuite.benchmarks.report",), daemon=True).start()
                 try:
                     stats = execute(cases, store, instances, store.run_info().get("plugins", []), update)
                 finally:
@@ -207,6 +214,8 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
                             bar.close()
                         handler.close()
             _append_history_when_complete(store)
+            from ocsuite.benchmarks.report import write_report
+
             report = write_report(store.dir)
     except Interrupted as stop:
         return _interrupted(args, store, stop.signum)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import importlib.metadata
 import os
 import platform
@@ -66,14 +67,37 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-def package_versions() -> dict:
-    versions = {}
-    for name in PACKAGES:
+@functools.lru_cache(maxsize=1)
+def _dist_info_versions() -> dict[str, str]:
+    """Versions from the ``{name}-{version}.dist-info`` folder names on the path (the first
+    found wins, as for ``importlib.metadata``): one listing per path entry, no metadata parsed."""
+    versions: dict[str, str] = {}
+    for entry in sys.path:
         try:
-            versions[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            versions[name] = None
+            names = os.listdir(entry or ".")
+        except OSError:
+            continue
+        for folder in names:
+            name, dash, version = folder.removesuffix(".dist-info").partition("-")
+            if folder.endswith(".dist-info") and dash and version:
+                versions.setdefault(_normalise(name), version)
     return versions
+
+
+@functools.lru_cache(maxsize=None)
+def installed_version(name: str) -> str | None:
+    """The installed version of a distribution, None where it is not installed."""
+    found = _dist_info_versions().get(_normalise(name))
+    if found is not None:
+        return found
+    try:  # another layout (an egg-info, a zip): the metadata itself
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def package_versions() -> dict:
+    return {name: installed_version(name) for name in PACKAGES}
 
 
 CONSTRAINTS = "constraints.txt"  # the pinned environment, at the checkout's root
@@ -105,10 +129,7 @@ def pin_check(path: Path | None) -> dict:
         return {"pinned": None, "pin_differences": []}
     differences = []
     for name, pinned in sorted(read_constraints(path).items()):
-        try:
-            installed = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            installed = None
+        installed = installed_version(name)
         if installed != pinned:
             differences.append({"package": name, "pinned": pinned, "installed": installed})
     return {"pinned": not differences, "pin_differences": differences}

@@ -77,10 +77,11 @@ def cached_figures(name: str, inputs: tuple, draw: Callable[[], list[tuple[str, 
                    out_dir: Path) -> list[tuple[str, Path]]:
     """``draw()``'s figures, or the PNGs it drew before from the same inputs, written into
     ``out_dir``. ``inputs`` must hold everything the drawing reads (hashes of its data);
-    this module's code, the plotting library's version and ``name`` complete the key."""
-    import matplotlib
+    this module's code, the plotting library's version and ``name`` complete the key
+    (its version from the installed metadata: a cached figure needs no matplotlib import)."""
+    from ocsuite.benchmarks.environment import installed_version
 
-    key = cache.digest(name, inputs, matplotlib.__version__, cache.source_hash(Path(__file__)))
+    key = cache.digest(name, inputs, installed_version("matplotlib"), cache.source_hash(Path(__file__)))
     data = cache.load("figures", key)
     if data is not None:
         try:

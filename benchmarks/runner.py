@@ -258,6 +258,15 @@ def _context():
     return mp.get_context("spawn")
 
 
+def start_worker_server() -> None:
+    """Start the process the workers are forked from now (Linux), so that its start and
+    preload overlap the planning; the environment it keeps is this process's at this call."""
+    if _context().get_start_method() == "forkserver":
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
+
+
 def run_local(cases: list[Case], store: RunStore, instances: Instances, jobs: int = 1,
               plugins: list[str] | None = None, progress: Callable[[Row], None] | None = None) -> RunStats:
     """Run ``cases`` on ``jobs`` worker processes, appending each row to ``store``."""

@@ -17,14 +17,12 @@ kill, a second row of one case) to ``rows.quarantine.jsonl`` and keeps every oth
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
 from pathlib import Path
-
-import pandas as pd
-
-import hashlib
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -34,6 +32,9 @@ from ocsuite.problems import get_problem, problem_names
 from ocsuite.problems.errors import InputError
 from ocsuite.problems.instances import Instance, bundled_files, load_instance_file
 from ocsuite.solvers.base import STATUSES
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 # the fields of a row that must agree with its case
 IDENTITY = ("problem", "instance", "formulation", "backend", "settings", "smoother", "repeat")
@@ -60,6 +61,8 @@ def write_json_atomic(path: Path, doc) -> None:
 def rows_to_frame(rows: list[dict]) -> pd.DataFrame:
     """The results table: core columns, extras, other columns, then sorted metrics; each
     problem's ``derive`` hook adds the columns that compare rows with each other."""
+    import pandas as pd  # here, not at import: a run starts its workers without it
+
     frame = pd.DataFrame(rows)
     for col in ("verified", "success"):
         if col in frame:
@@ -313,6 +316,8 @@ def load_results(directory: Path) -> tuple[pd.DataFrame, dict]:
         raise InputError(f"{directory / 'run.json'}: a run directory of schema version {found}; this ocsuite reads "
                          f"schema version {SCHEMA_VERSION} only (run the suite again)")
     if not store.rows_path.exists() and (directory / "results.parquet").is_file():
+        import pandas as pd
+
         return pd.read_parquet(directory / "results.parquet"), store.run_info()
     cases = store.cases() if (directory / "cases.json").is_file() else None
     rows = [row for _, row in store._lines(cases) if row is not None]

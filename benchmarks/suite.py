@@ -253,6 +253,8 @@ def plan_suite(suite_ref: str, sel: Selection) -> Plan:
         if not problem_path.is_file():
             raise InputError(f"{where}.problem_file: file not found: {entry['problem_file']}")
         files.append(problem_path)
+        if sel.problems and read_toml(problem_path).get("problem") not in sel.problems:
+            continue  # a file of another problem: not validated nor expanded
         instances = load_instance_file(problem_path)
         if instances:
             name = instances[0].source

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, ClassVar
-
-import pandas as pd
+from typing import TYPE_CHECKING, Any, Callable, ClassVar
 
 from ocsuite.problems.formulation import SampledTrajectory, Verification
 from ocsuite.problems.instances import Instance
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 @dataclass(frozen=True)

@@ -15,12 +15,14 @@ which hot-starts from its previous working set by design.
 
 from __future__ import annotations
 
+import importlib.util
 
 import numpy as np
 
 from ocsuite.solvers.base import Backend, Profile, SolveResult
 
-# the qpsolvers solvers offered, each with the PyPI distribution that installs it
+# the qpsolvers solvers offered, each with the PyPI distribution that installs it (and its
+# import name: qpsolvers counts a solver available when that module imports)
 QPSOLVERS = {"clarabel": "clarabel", "cvxopt": "cvxopt", "daqp": "daqp", "ecos": "ecos", "highs": "highspy",
              "osqp": "osqp", "piqp": "piqp", "proxqp": "proxsuite", "qpalm": "qpalm", "quadprog": "quadprog",
              "scs": "scs"}
@@ -104,11 +106,8 @@ class QpsolversBackend(Backend):
         self.name = f"qpsolvers-{solver}"
 
     def available(self) -> bool:
-        if not super().available():
-            return False
-        import qpsolvers
-
-        return self.solver in qpsolvers.available_solvers
+        # found, not imported: importing qpsolvers imports every solver it knows (0.2 s)
+        return super().available() and importlib.util.find_spec(QPSOLVERS[self.solver]) is not None
 
     def install_hint(self) -> str:
         return f"{super().install_hint() or 'pip install'} {QPSOLVERS[self.solver]}"
@@ -176,6 +175,7 @@ class OsqpBackend(Backend):
 class CasadiConicSolver:
     def __init__(self, plugin: str, qp, profile_options: dict):
         import casadi as ca
+        import scipy.sparse as sp
 
         n = len(qp.q)
         A = np.vstack([m for m in (qp.G, qp.A) if m is not None]) if (qp.G is not None or qp.A is not None) else np.zeros((0, n))
@@ -183,13 +183,16 @@ class CasadiConicSolver:
         self.uba = np.concatenate([qp.h if qp.G is not None else [], qp.b if qp.A is not None else []])
         options = {"qpoases": {"printLevel": "none"}, "qrqp": {"print_iter": False, "print_header": False, "print_info": False}}[plugin]
         options = {**options, "error_on_fail": False, **profile_options}
-        self.solver = ca.conic("ocsuite_qp", plugin, {"h": ca.DM(qp.P).sparsity(), "a": ca.DM(A).sparsity()}, options)
-        self.qp, self.A = qp, A
+        # the structural nonzeros only: a dense pattern makes qrqp factorise a block-diagonal
+        # schedule QP (n = 369) as a full matrix, 65 times slower
+        self.h, self.a = ca.DM(sp.csc_matrix(qp.P)), ca.DM(sp.csc_matrix(A))
+        self.solver = ca.conic("ocsuite_qp", plugin, {"h": self.h.sparsity(), "a": self.a.sparsity()}, options)
+        self.qp = qp
 
     def solve(self, data) -> SolveResult:
         qp = self.qp
         n = len(qp.q)
-        sol = self.solver(h=qp.P, g=qp.q, a=self.A, lba=self.lba, uba=self.uba,
+        sol = self.solver(h=self.h, g=qp.q, a=self.a, lba=self.lba, uba=self.uba,
                           lbx=qp.lb if qp.lb is not None else -np.inf * np.ones(n),
                           ubx=qp.ub if qp.ub is not None else np.inf * np.ones(n))
         stats = self.solver.stats()

@@ -57,7 +57,14 @@ def test_random_dominant_matrices_are_generic_and_dominant():
             assert np.all(A[~np.eye(n, dtype=bool)] != 0)
 
 
-def test_basis_count_fails_with_one_basis_matrix_too_many(monkeypatch):
+@pytest.fixture
+def cold_cache(monkeypatch, tmp_path):
+    """The model-only verdicts are cached on disk by their inputs, which a patched model
+    function does not change: an empty cache makes the rule call it."""
+    monkeypatch.setenv("OCSUITE_CACHE_DIR", str(tmp_path))
+
+
+def test_basis_count_fails_with_one_basis_matrix_too_many(monkeypatch, cold_cache):
     real = ac.basis_coefficients
 
     def one_more(A):  # move weight from a_1 and a_2 onto both arms of pair (1, 2): still A, one more non-zero
@@ -75,7 +82,7 @@ def test_basis_count_fails_with_one_basis_matrix_too_many(monkeypatch):
 
 
 @pytest.mark.parametrize("damage", [lambda a: a * (1 + 1e-9), lambda a: np.where(a == a.max(), -a, a)])
-def test_basis_count_fails_when_the_coefficients_do_not_rebuild_A(monkeypatch, damage):
+def test_basis_count_fails_when_the_coefficients_do_not_rebuild_A(monkeypatch, cold_cache, damage):
     real = ac.basis_coefficients
     monkeypatch.setattr(ac, "basis_coefficients", lambda A: damage(real(A)))
     assert verdict("gp-sec22-basis-count") == "no"

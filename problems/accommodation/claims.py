@@ -12,6 +12,7 @@ from ocsuite.benchmarks.claims import has_metrics as _has
 from ocsuite.benchmarks.claims import rows_of as _rows
 from ocsuite.problems.accommodation import model
 from ocsuite.problems.base import Claim
+from ocsuite.problems.cache import cached
 
 
 def gp_eq20_implementable(frame):
@@ -41,11 +42,17 @@ def random_dominant(n: int, count: int, seed: int) -> np.ndarray:
 def gp_basis_count(frame):
     """Sec. 2.2: eqs. 11-13 write a generic dominant n x n matrix with exactly n(n+1)/2 of
     the n^2 basis matrices (model only)."""
+    return basis_count_check(BASIS_SAMPLES)
+
+
+@cached  # 1000 decompositions, the same for every report
+def basis_count_check(samples: int) -> tuple[str, bool]:
+    """:func:`gp_basis_count`'s verdict over ``samples`` seeded matrices per n = 2..6."""
     ranges, worst_error, negative, total = [], 0.0, 0.0, 0
     for n in range(2, 7):
         basis = model.dominant_basis(n)
         counts = []
-        for A in random_dominant(n, BASIS_SAMPLES, seed=n):
+        for A in random_dominant(n, samples, seed=n):
             alpha = np.asarray(model.basis_coefficients(A), dtype=float)
             scale = float(np.abs(A).max())
             counts.append(int(np.sum(alpha > 1e-12 * scale)))

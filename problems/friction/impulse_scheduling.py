@@ -212,12 +212,14 @@ class ControlTask:
         return abs(self.state[0] - self.pid[1]) > self.elastic_limit
 
     def apply(self, width: int, sign: int, enabled: bool) -> None:
+        from ocsuite.problems.friction.plant import hybrid_period  # numba, loaded where the loop first runs
+
         c = self.controller
         start = self.k * self.period_samples
         ref = self.reference[start:start + self.period_samples]
-        friction.hybrid_period(self.state, self.pid, ref, float(sign) * c["pulse_height"], int(width), bool(enabled),
-                               np.array([c["kp"], c["ki"], c["kd"]]), self.period_samples, self.sample_period,
-                               friction.SUBSTEPS, self.plant)
+        hybrid_period(self.state, self.pid, ref, float(sign) * c["pulse_height"], int(width), bool(enabled),
+                      np.array([c["kp"], c["ki"], c["kd"]]), self.period_samples, self.sample_period,
+                      friction.SUBSTEPS, self.plant)
         self.k += 1
 
 
@@ -310,6 +312,8 @@ def mean_peak_to_peak(levels: np.ndarray, threshold: float) -> float:
 
 def replay(instance: Instance, decisions: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Positions and inputs per sample, re-simulated from rest from the decisions."""
+    from ocsuite.problems.friction.plant import hybrid_period
+
     task = build(instance, "closed-loop")
     task.reset(reference)
     positions, inputs = [], []
@@ -317,9 +321,9 @@ def replay(instance: Instance, decisions: np.ndarray, reference: np.ndarray) -> 
     for width, sign, enabled in decisions:
         start = task.k * task.period_samples
         ref = task.reference[start:start + task.period_samples]
-        pos, u = friction.hybrid_period(task.state, task.pid, ref, float(sign) * c["pulse_height"], int(width),
-                                        bool(enabled), np.array([c["kp"], c["ki"], c["kd"]]), task.period_samples,
-                                        task.sample_period, friction.SUBSTEPS, task.plant)
+        pos, u = hybrid_period(task.state, task.pid, ref, float(sign) * c["pulse_height"], int(width),
+                               bool(enabled), np.array([c["kp"], c["ki"], c["kd"]]), task.period_samples,
+                               task.sample_period, friction.SUBSTEPS, task.plant)
         task.k += 1
         positions.append(pos)
         inputs.append(u)
