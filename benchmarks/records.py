@@ -54,6 +54,7 @@ class Case:
     run_id: str | None = None
     executor: str | None = None
     workers: int | None = None
+    convergence: bool = False  # record the case's convergence history (the suite's ``convergence``)
 
     @property
     def group(self) -> tuple:
@@ -92,7 +93,9 @@ EXTRA_COLUMNS = ("case_id", "objective_sense", "backend_solve_time_s", "timeout_
 @dataclass
 class Row:
     """One finished case. ``metrics`` become ``metric_<name>`` columns; ``artifacts``
-    (arrays) are stored beside the row for the figures, never in the table."""
+    (arrays) are stored beside the row for the figures, never in the table, and so is
+    ``convergence``, the case's convergence history (arrays per iteration), in a file of
+    its own."""
 
     case_id: str
     run_id: str | None
@@ -127,6 +130,7 @@ class Row:
     tolerance_scale: float | None = None
     metrics: dict[str, Any] = field(default_factory=dict)
     artifacts: dict[str, Any] = field(default_factory=dict)
+    convergence: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
     def for_case(cls, case: Case) -> "Row":
@@ -145,8 +149,8 @@ class Row:
         self.wall_time_s = wall_time_s
 
     def to_record(self) -> dict:
-        """The row as the results table stores it (metrics flattened, artifacts left out)."""
-        record = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("metrics", "artifacts")}
+        """The row as the results table stores it (metrics flattened, arrays left out)."""
+        record = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("metrics", "artifacts", "convergence")}
         record["schema_version"] = SCHEMA_VERSION
         record.update({f"metric_{k}": v for k, v in self.metrics.items()})
         return record

@@ -259,17 +259,24 @@ class RunStore:
     def artifact_path(self, case_id: str) -> Path:
         return self.dir / "artifacts" / f"{hashlib.sha1(case_id.encode()).hexdigest()[:16]}.npz"
 
+    def convergence_path(self, case_id: str) -> Path:
+        return self.artifact_path(case_id).with_suffix(".convergence.npz")
+
+    def _save_arrays(self, path: Path, arrays: dict) -> str:
+        path.parent.mkdir(exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez_compressed(tmp, **arrays)
+        os.replace(tmp, path)
+        return str(path.relative_to(self.dir))
+
     def append(self, row: Row | dict) -> None:
-        """Store one row: its arrays beside it, its record as one flushed line."""
+        """Store one row: its arrays (and convergence history) beside it, its record as one flushed line."""
         if isinstance(row, Row):
             record = row.to_record()
             if row.artifacts:
-                path = self.artifact_path(row.case_id)
-                path.parent.mkdir(exist_ok=True)
-                tmp = path.with_suffix(".tmp.npz")
-                np.savez_compressed(tmp, **row.artifacts)
-                os.replace(tmp, path)
-                record["artifact"] = str(path.relative_to(self.dir))
+                record["artifact"] = self._save_arrays(self.artifact_path(row.case_id), row.artifacts)
+            if row.convergence:
+                record["convergence"] = self._save_arrays(self.convergence_path(row.case_id), row.convergence)
             row = record
         if self._fh is None:
             self._fh = self.rows_path.open("a", encoding="utf-8")

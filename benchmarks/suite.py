@@ -39,6 +39,7 @@ SUITE_SCHEMA = {
         "timeout_s": {"type": "number", "exclusiveMinimum": 0, "maximum": 86400},
         "seed": {"type": "integer", "minimum": 0},
         "history": {"type": "boolean"},
+        "convergence": {"type": "boolean"},
         "entry": {"type": "array", "minItems": 1, "items": {
             "type": "object",
             "additionalProperties": False,
@@ -135,8 +136,10 @@ def _seed(base: int, cid: str) -> int:
 
 
 def expand_entry(instances: list[Instance], entry: dict, sel: Selection,
-                 suite: str, repeats: int, timeout_s: float, seed: int, where: str, planned: int = 0) -> list[Case]:
-    """The cases of one entry; ``planned`` cases before it count towards the limit of cases per run."""
+                 suite: str, repeats: int, timeout_s: float, seed: int, where: str, planned: int = 0,
+                 convergence: bool = False) -> list[Case]:
+    """The cases of one entry; ``planned`` cases before it count towards the limit of cases
+    per run; ``convergence``: the cases record their convergence histories."""
     all_backends = sorted(solvers.backends())
     all_smoothers = sorted(solvers.smoother_registry())
     backend_names = entry.get("backends", all_backends)
@@ -194,7 +197,7 @@ def expand_entry(instances: list[Instance], entry: dict, sel: Selection,
                                 case_id=cid, suite=suite, problem=inst.problem, instance=inst.name,
                                 source=inst.source, formulation=formulation, backend=backend,
                                 settings=setting, smoother=smoother, repeat=repeat, seed=_seed(seed, cid),
-                                timeout_s=timeout_s, formulation_version=version))
+                                timeout_s=timeout_s, formulation_version=version, convergence=convergence))
     return cases
 
 
@@ -257,8 +260,8 @@ def plan_suite(suite_ref: str, sel: Selection) -> Plan:
         if instances:
             name = instances[0].source
             sources[name] = Source.of(name, problem_path, bundled=name in bundled_files())
-        cases += expand_entry(instances, entry, sel, doc["name"], repeats,
-                              timeout_s, doc.get("seed", 0), where, planned=len(cases))
+        cases += expand_entry(instances, entry, sel, doc["name"], repeats, timeout_s, doc.get("seed", 0), where,
+                              planned=len(cases), convergence=doc.get("convergence", False))
     cases = _unique(cases, path)
     used = {c.source for c in cases}
     return Plan(doc["name"], cases, files, {k: v for k, v in sources.items() if k in used},

@@ -17,6 +17,11 @@ last solve, and each repeat is still its own row.
 A warm-started backend (``Backend.warm_start``) solves each case once, untimed, before
 its timed repeats, so that every repeat starts from the state the case's own solve
 leaves; a cold backend's solves are independent and need no such solve.
+
+A case with ``Case.convergence`` (the suite's ``convergence = true``) gets its convergence
+history after its timed repeats, from the built solver's optional ``record`` (an untimed
+solve by a second solver: the timed one is never touched); the first row of the case
+keeps it, with the problem's own objective of every iterate.
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ from ocsuite import solvers
 from ocsuite.benchmarks.records import Case, Row
 from ocsuite.problems import get_problem
 from ocsuite.problems.instances import Instance
-from ocsuite.solvers.base import SolveResult
+from ocsuite.solvers.base import Convergence, SolveResult
 
 MAX_STORED_SAMPLES = 1000  # of a smoothed trajectory kept for the figures (scores use every sample)
 
@@ -132,6 +137,13 @@ def run_repeats(cases: list[Case], instance: Instance, cache: Cache,
                 row.status, row.message = "error", _first_line(err)
             spent[k] += done - last
             last = done
+    history = None
+    if setup is not None and cases[0].convergence and getattr(setup.solver, "record", None) is not None:
+        mark(0)
+        history = _record(setup)
+        done = time.perf_counter()
+        spent[0] += done - last
+        last = done
     for k, (case, row, result) in enumerate(zip(cases, rows, results)):
         mark(k)
         if setup is not None and result is not None:
@@ -139,10 +151,38 @@ def run_repeats(cases: list[Case], instance: Instance, cache: Cache,
                 _judge(setup, case, instance, row, result)
             except Exception as err:
                 row.status, row.message = "error", _first_line(err)
+        if k == 0 and history is not None:
+            row.convergence = _history_arrays(setup, case, history)
         row.finish(spent[k] + time.perf_counter() - last)
         deliver(row)
         last = time.perf_counter()  # sending the row is the runner's time, not the row's
     return rows
+
+
+def _record(setup: _Setup) -> Convergence | None:
+    """The case's convergence history; None where the solver logs none, or its recording
+    solve failed (the timed rows stand either way)."""
+    try:
+        return setup.solver.record(setup.data)
+    except Exception:
+        return None
+
+
+def _history_arrays(setup: _Setup, case: Case, history: Convergence) -> dict[str, np.ndarray]:
+    """The arrays stored as the case's history: per iteration, the problem's objective of the
+    iterate (as verification computes it; NaN where the model cannot evaluate it), the
+    solver's objective, both infeasibilities and the time."""
+    objective = []
+    for x in history.iterates:
+        try:
+            value = setup.problem.verify(setup.judged, case.formulation, x, setup.data).objective
+        except Exception:
+            value = None
+        objective.append(np.nan if value is None else float(value))
+    return {"iteration": np.arange(len(history.time_s)), "time_s": history.time_s,
+            "objective": np.array(objective), "solver_objective": history.solver_objective,
+            "primal_infeasibility": history.primal_infeasibility, "dual_infeasibility": history.dual_infeasibility,
+            "iterations": np.array(-1 if history.iterations is None else history.iterations)}
 
 
 def _prepare(case: Case, instance: Instance, cache: Cache, rows: list[Row]) -> _Setup | None:

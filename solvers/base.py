@@ -47,10 +47,29 @@ class SolveResult:
     message: str = ""
 
 
+@dataclass
+class Convergence:
+    """One solve, iteration by iteration (iteration 0 is the start point, so a solve of n
+    iterations has n + 1 entries): the iterate, the solver's objective, the primal
+    infeasibility (largest violation of a bound or constraint), the dual infeasibility
+    (inf-norm of the gradient of the Lagrangian at the iterate's multipliers) and the
+    time since the solve began, less the time the recording itself took."""
+
+    iterates: np.ndarray  # (entries, n): x at each iteration
+    solver_objective: np.ndarray
+    primal_infeasibility: np.ndarray
+    dual_infeasibility: np.ndarray
+    time_s: np.ndarray
+    iterations: int | None  # the solve's own iteration count
+
+
 class BuiltSolver(Protocol):
     """``solve`` maps the backend's answer onto a :class:`SolveResult`. A cold solver whose
     library keeps something from one solve to the next (OSQP's adapted rho) also has
-    ``reset()``, which the worker calls, untimed, before each timed solve."""
+    ``reset()``, which the worker calls, untimed, before each timed solve. A solver that
+    can log its iterations also has ``record(data) -> Convergence | None``: an untimed
+    solve of the case by a second, identically configured solver that logs each
+    iteration, so that the solver the timed repeats use is never touched."""
 
     def solve(self, data: Any) -> SolveResult: ...
 

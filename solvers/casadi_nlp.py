@@ -6,13 +6,23 @@ blocksqp is left out: the pip wheel lacks the HSL library (ma27) it needs.
 
 One nlpsol Function is built per formulation; instances only change ``p`` and ``x0``.
 The backend's own timer is CasADi's ``t_wall_total`` statistic.
+
+Convergence histories (``CasadiSolver.record``) come from CasADi's ``iteration_callback``,
+which ipopt, sqpmethod (with qpOASES or hpipm) and qrsqp call once per iteration with the
+iterate and its multipliers; fatrop and bonmin never call it, and their ``stats()`` hold no
+per-iteration lists (ipopt's ``stats()["iterations"]`` has obj, inf_pr, inf_du, mu, ...;
+sqpmethod's and qrsqp's none), so they give no history. The callback is set on a second
+nlpsol built for the recording only: the timed solver never pays for it.
 """
 
 from __future__ import annotations
 
+import functools
+import time
+
 import numpy as np
 
-from ocsuite.solvers.base import SUCCESS_STATUSES, NLPBackend, Profile, SolveResult
+from ocsuite.solvers.base import SUCCESS_STATUSES, Convergence, NLPBackend, Profile, SolveResult
 
 _QUIET_QPOASES = {"printLevel": "none", "error_on_fail": False}
 # the exact Lagrange Hessian is indefinite away from the optimum on these problems
@@ -109,6 +119,71 @@ def failure_text(plugin: str, stats: dict) -> str:
     return text
 
 
+# the plugins that call nlpsol's iteration_callback once per iteration (CasADi 3.8)
+LOGGING_PLUGINS = frozenset({"ipopt", "sqpmethod", "qrsqp"})
+
+
+@functools.cache
+def _iteration_log_class():
+    """A ``casadi.Callback`` that keeps, per call, the time stamp and copies of the
+    iterate (x, f, g, lam_x, lam_g), and how long it took itself (defined on first use:
+    casadi is imported only where it is installed)."""
+    import casadi as ca
+
+    class IterationLog(ca.Callback):
+        def __init__(self, name: str, nx: int, ng: int, np_: int):
+            ca.Callback.__init__(self)
+            self.sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
+            self.clear()
+            self.construct(name, {})
+
+        def clear(self) -> None:
+            self.stamps: list[float] = []
+            self.entries: list[tuple] = []
+            self.own_time = 0.0  # the callback's own time so far, left out of later stamps
+
+        def get_n_in(self):
+            return ca.nlpsol_n_out()
+
+        def get_n_out(self):
+            return 1
+
+        def get_name_in(self, i):
+            return ca.nlpsol_out(i)
+
+        def get_name_out(self, i):
+            return "ret"
+
+        def get_sparsity_in(self, i):
+            return ca.Sparsity.dense(self.sizes[ca.nlpsol_out(i)], 1)
+
+        def eval(self, arg):
+            entered = time.perf_counter()
+            self.stamps.append(entered - self.own_time)
+            self.entries.append(tuple(np.array(a, dtype=float).reshape(-1) for a in arg[:5]))
+            self.own_time += time.perf_counter() - entered
+            return [0]
+
+    return IterationLog
+
+
+class _Recorder:
+    """A second nlpsol of the same formulation and options, with the iteration log as its
+    ``iteration_callback``, and the gradient of the Lagrangian for the dual infeasibility."""
+
+    def __init__(self, plugin: str, nlp: dict, opts: dict, formulation):
+        import casadi as ca
+
+        nx, ng, np_ = (int(formulation.x.numel()), int(formulation.g.numel()), int(formulation.p.numel()))
+        self.log = _iteration_log_class()(f"ocsuite_{plugin}_log", nx, ng, np_)
+        self.solver = ca.nlpsol(f"ocsuite_{plugin}_logged", plugin, nlp, {**opts, "iteration_callback": self.log})
+        symbol = type(formulation.x)
+        lam_g, lam_x = symbol.sym("lam_g", ng), symbol.sym("lam_x", nx)
+        lagrangian = formulation.f + ca.dot(lam_g, formulation.g) if ng else formulation.f
+        self.lagrangian_gradient = ca.Function("ocsuite_lagrangian_gradient", [formulation.x, formulation.p, lam_g, lam_x],
+                                               [ca.gradient(lagrangian, formulation.x) + lam_x])
+
+
 class CasadiSolver:
     def __init__(self, plugin: str, options_key: str, formulation, options: dict):
         import casadi as ca
@@ -119,13 +194,52 @@ class CasadiSolver:
         if plugin == "fatrop":
             opts["equality"] = [bool(e) for e in formulation.lbg == formulation.ubg]
         nlp = {"x": formulation.x, "p": formulation.p, "f": formulation.f, "g": formulation.g}
+        self._nlp, self._opts = nlp, opts
+        self._recorder: _Recorder | None = None
         self.solver = ca.nlpsol(f"ocsuite_{plugin}", plugin, nlp, opts)
 
-    def solve(self, data) -> SolveResult:
+    def _arguments(self, data) -> dict:
         f = self.f
         lbx = f.lbx if data.lbx is None else data.lbx
         ubx = f.ubx if data.ubx is None else data.ubx
-        sol = self.solver(x0=data.x0, p=data.p, lbx=lbx, ubx=ubx, lbg=f.lbg, ubg=f.ubg)
+        return {"x0": data.x0, "p": data.p, "lbx": lbx, "ubx": ubx, "lbg": f.lbg, "ubg": f.ubg}
+
+    def record(self, data) -> Convergence | None:
+        """The case's convergence history, from a second solver built with the iteration
+        log (None for a plugin that never calls it). It solves the case once unlogged, then
+        logs a second solve: that one starts from the state the timed repeats start from
+        (a hot-started qpOASES: the case's own working set) with warm caches."""
+        if self.plugin not in LOGGING_PLUGINS:
+            return None
+        if self._recorder is None:
+            self._recorder = _Recorder(self.plugin, self._nlp, self._opts, self.f)
+        recorder, arguments = self._recorder, self._arguments(data)
+        recorder.solver(**arguments)
+        recorder.log.clear()
+        started = time.perf_counter()
+        recorder.solver(**arguments)
+        log = recorder.log
+        if not log.entries:
+            return None
+        lbx, ubx = (np.broadcast_to(np.asarray(arguments[k], dtype=float).reshape(-1), (self.f.x.numel(),))
+                    for k in ("lbx", "ubx"))
+        lbg, ubg = (np.asarray(self.f.lbg, dtype=float).reshape(-1), np.asarray(self.f.ubg, dtype=float).reshape(-1))
+        primal, dual = [], []
+        for x, _, g, lam_x, lam_g in log.entries:
+            violation = np.concatenate([lbx - x, x - ubx, lbg - g, g - ubg])
+            primal.append(max(0.0, float(np.max(violation))) if violation.size else 0.0)
+            gradient = np.asarray(recorder.lagrangian_gradient(x, data.p, lam_g, lam_x), dtype=float).reshape(-1)
+            dual.append(float(np.max(np.abs(gradient))) if gradient.size else 0.0)
+        iterations = recorder.solver.stats().get("iter_count")
+        return Convergence(
+            iterates=np.vstack([entry[0] for entry in log.entries]),
+            solver_objective=np.array([float(entry[1][0]) for entry in log.entries]),
+            primal_infeasibility=np.array(primal), dual_infeasibility=np.array(dual),
+            time_s=np.array(log.stamps) - started,
+            iterations=int(iterations) if iterations is not None else None)
+
+    def solve(self, data) -> SolveResult:
+        sol = self.solver(**self._arguments(data))
         stats = self.solver.stats()
         iterations = stats.get("iter_count")
         status = status_of(stats)
