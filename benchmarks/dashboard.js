@@ -5,7 +5,8 @@
 (function () {
   "use strict";
   var D = JSON.parse(document.getElementById("ocsuite-data").textContent);
-  var select = {problem: byId("select-problem"), settings: byId("select-settings"), backend: byId("select-backend")};
+  var select = {problem: byId("select-problem"), settings: byId("select-settings"), backend: byId("select-backend"),
+                convergence: byId("select-convergence")};
   var CONFIG = {displaylogo: false, responsive: true};
 
   function byId(id) { return document.getElementById(id); }
@@ -45,6 +46,7 @@
       if (figure) Plotly.react(div, copy(data), copy(figure.layout), CONFIG);
       else Plotly.purge(div);
     });
+    drawConvergence(figures.convergence, backend);
     document.querySelectorAll("[data-section-problem]").forEach(function (section) {
       section.hidden = section.getAttribute("data-section-problem") !== select.problem.value;
     });
@@ -53,6 +55,24 @@
       return k + "=" + encodeURIComponent(select[k].value);
     }).join("&");
     if (location.hash !== "#" + state) history.replaceState(null, "", "#" + state);
+  }
+
+  // the convergence figures (against iteration and time) of the instance and formulation
+  // chosen in their own selector; hidden where the selected problem and settings have none
+  function drawConvergence(cases, backend) {
+    var choice = byId("convergence-choice");
+    if (!choice) return;
+    choice.hidden = !cases;
+    if (cases) fill(select.convergence, Object.keys(cases).sort());
+    ["iteration", "time"].forEach(function (axis) {
+      var div = byId("plot-convergence-" + axis);
+      var figure = cases && cases[select.convergence.value] ? cases[select.convergence.value][axis] : null;
+      div.parentElement.hidden = !figure;
+      if (figure) {
+        var data = figure.data.filter(function (t) { return !backend || t.meta.backend === backend; });
+        Plotly.react(div, copy(data), copy(figure.layout), CONFIG);
+      } else Plotly.purge(div);
+    });
   }
 
   function onProblem() {
@@ -118,6 +138,7 @@
   select.problem.addEventListener("change", function () { onProblem(); draw(); });
   select.settings.addEventListener("change", draw);
   select.backend.addEventListener("change", draw);
+  if (select.convergence) select.convergence.addEventListener("change", draw);
   window.addEventListener("hashchange", function () {
     var wanted = fragment();
     if (wanted.problem) apply(wanted);

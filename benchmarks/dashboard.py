@@ -1,7 +1,8 @@
 """The data of the interactive HTML page: per problem and settings profile, Plotly figures
 (as plain JSON: data and layout) of the performance profile, the solve times per backend,
-the success and false-success rates, the objective per instance and the trend across
-runs. ``dashboard.js`` in the page picks the figures of the selected problem and
+the success and false-success rates, the objective per instance, the trend across
+runs and, where the run has convergence histories, per instance and formulation the
+objective gap and the infeasibilities against iteration and against time. ``dashboard.js`` in the page picks the figures of the selected problem and
 settings and shows the traces of the selected backends (every trace of a backend names
 it in ``meta.backend``). Text shown by Plotly (names, hover text) is HTML-escaped here:
 Plotly renders a few tags and entities, so input could otherwise style or break a label.
@@ -17,7 +18,7 @@ from pathlib import Path
 import pandas as pd
 
 from ocsuite.benchmarks.aggregates import NOT_ATTEMPTED
-from ocsuite.benchmarks.figures import backend_colour, commit_label
+from ocsuite.benchmarks.figures import CONVERGENCE_PANELS, backend_colour, commit_label, convergence_histories
 from ocsuite.solvers.base import SUCCESS_STATUSES
 
 SCRIPT = Path(__file__).with_name("dashboard.js")
@@ -35,9 +36,17 @@ def _num(value: float, digits: int = 6) -> float | None:
     return float(f"{value:.{digits}g}")
 
 
-def _layout(title: str, **axes) -> dict:
-    return {"title": {"text": _e(title), "font": {"size": 13}, "x": 0.01, "xanchor": "left"}, "height": 380,
-            "margin": {"l": 60, "r": 10, "t": 40, "b": 60}, "hovermode": "closest", "legend": {"font": {"size": 10}}, **axes}
+def _layout(title: str, height: int = 380, **axes) -> dict:
+    """A figure's layout: the title in a band of its own below the mode bar (which the page
+    shows on hover, at the top right), axes that grow their margins to fit long labels, and
+    hover labels that never cut a backend's name."""
+    for name, axis in axes.items():
+        if name.startswith(("xaxis", "yaxis")):
+            axis.setdefault("automargin", True)
+    return {"title": {"text": _e(title), "font": {"size": 13}, "x": 0.01, "xanchor": "left", "xref": "container",
+                      "y": 1, "yanchor": "top", "yref": "container", "pad": {"t": 30}},
+            "height": height, "margin": {"l": 60, "r": 10, "t": 64, "b": 60}, "hovermode": "closest",
+            "hoverlabel": {"namelength": -1}, "legend": {"font": {"size": 10}}, **axes}
 
 
 def _trace(backend: str, **fields) -> dict:
@@ -126,9 +135,44 @@ def trend_figure(history: pd.DataFrame, problem: str, settings: str) -> dict | N
                                             yaxis2={"domain": [0, 0.34], "range": [-2, 102], "title": {"text": "success (%)"}})}
 
 
-def dashboard_data(frame: pd.DataFrame, profiles: dict[str, pd.DataFrame], history: pd.DataFrame | None) -> dict:
-    """Per problem: its settings profiles and backends, and per settings profile the figures of ``PLOTS``."""
+def convergence_figure(lines: list[dict], label: str, axis: str) -> dict:
+    """One instance and formulation: the objective gap (top), the primal and the dual
+    infeasibility against ``axis`` ("iteration" or "time"), one line per backend."""
+    data = []
+    for line in lines:
+        backend = line["backend"]
+        x = [int(i) for i in line["iteration"]] if axis == "iteration" else [_num(1e3 * t, 4) for t in line["time_s"]]
+        for index, (key, name) in enumerate(CONVERGENCE_PANELS):
+            y = [_num(v, 4) if v > 0 else None for v in line[key]]
+            data.append(_trace(backend, type="scatter", mode="lines+markers", x=x, y=y, yaxis=f"y{index + 1}" if index else "y",
+                               showlegend=index == 0, line={"color": backend_colour(backend), "width": 1.5}, marker={"size": 4},
+                               hovertemplate=f"%{{x}}: {name} %{{y:.3g}}<extra>%{{fullData.name}}</extra>"))
+    xtitle = "iteration" if axis == "iteration" else "time in the recording solve (ms)"
+    axes = {"xaxis": {"anchor": "y3", "title": {"text": xtitle}}}
+    for index, (_, name) in enumerate(CONVERGENCE_PANELS):
+        top = 1 - index / len(CONVERGENCE_PANELS)
+        axes["yaxis" if not index else f"yaxis{index + 1}"] = {
+            "type": "log", "exponentformat": "power", "domain": [top - 1 / len(CONVERGENCE_PANELS) + 0.06, top], "title": {"text": name, "font": {"size": 10}}}
+    return {"data": data, "layout": _layout(f"{label}: convergence against {axis}", height=520, **axes)}
+
+
+def convergence_data(rows: pd.DataFrame, run_dir: Path) -> dict | None:
+    """Per instance and formulation of one settings profile (labelled ``instance (formulation)``):
+    its convergence figures against iteration and against time; None without histories."""
+    histories = convergence_histories(rows, run_dir)
     out = {}
+    for (instance, formulation), lines in histories.items():
+        label = f"{instance} ({formulation})"
+        out[label] = {axis: convergence_figure(lines, label, axis) for axis in ("iteration", "time")}
+    return out or None
+
+
+def dashboard_data(frame: pd.DataFrame, profiles: dict[str, pd.DataFrame], history: pd.DataFrame | None,
+                   run_dir: Path | None = None) -> dict:
+    """Per problem: its settings profiles and backends, and per settings profile the figures
+    of ``PLOTS`` (with ``run_dir``, also its convergence figures, where it has histories)."""
+    out = {}
+    with_histories = False
     for problem, group in frame.groupby("problem", sort=True):
         settings = {}
         for name, rows in group.groupby("settings", sort=True):
@@ -138,9 +182,13 @@ def dashboard_data(frame: pd.DataFrame, profiles: dict[str, pd.DataFrame], histo
                        "times": times_figure(rows, problem, name), "success": success_figure(rows, problem, name),
                        "objectives": objectives_figure(rows, problem, name),
                        "trend": trend_figure(history, problem, name) if history is not None else None}
+            convergence = convergence_data(rows, run_dir) if run_dir is not None else None
+            if convergence:
+                figures["convergence"] = convergence
+                with_histories = True
             settings[name] = figures
         out[problem] = {"backends": sorted(group["backend"].unique()), "settings": settings}
-    return {"problems": out, "plots": list(PLOTS)}
+    return {"problems": out, "plots": list(PLOTS), "convergence": with_histories}
 
 
 def script_json(data: dict) -> str:

@@ -133,6 +133,7 @@ input.filter { font-size: 0.85em; margin-top: 0.3em; }
 #controls label { margin-right: 1.5em; }
 .plots { display: grid; grid-template-columns: repeat(auto-fit, minmax(38em, 1fr)); gap: 0.5em; }
 .plot { border: 1px solid #ddd; min-height: 380px; }
+.convergence-choice { grid-column: 1 / -1; font-size: 0.9em; }
 """
 LONG_TABLE = 40  # rows: a longer table is folded into a <details> element
 # columns whose values the dashboard's selectors filter rows by
@@ -184,6 +185,10 @@ def _dashboard(data: dict) -> str:
     selects = "".join(f'<label>{label} <select id="select-{key}"></select></label>'
                       for key, label in (("problem", "problem"), ("settings", "settings"), ("backend", "backend")))
     plots = "".join(f'<div><div class="plot" id="plot-{name}"></div></div>' for name in data["plots"])
+    if data.get("convergence"):  # the convergence figures of the instance and formulation chosen here
+        plots += ('<div class="convergence-choice" id="convergence-choice"><label>convergence of '
+                  '<select id="select-convergence"></select></label></div>'
+                  + "".join(f'<div><div class="plot" id="plot-convergence-{axis}"></div></div>' for axis in ("iteration", "time")))
     return (f'<div id="controls">{selects}</div>\n<h2 id="dashboard">Dashboard</h2>\n<div class="plots">{plots}</div>\n'
             f'<script type="application/json" id="ocsuite-data">{script_json(data)}</script>\n'
             f"<script>{plotly_js()}</script>\n")

@@ -181,3 +181,79 @@ def trend(history: pd.DataFrame, problem: str, out_dir: Path) -> Path:
     path = Path(out_dir) / f"{problem}_trend.png"
     save(plt, fig, path)
     return path
+
+
+# a gap below this share of max(1, |best|) is drawn at it (a log axis has no zero)
+GAP_FLOOR = 1e-16
+CONVERGENCE_PANELS = (("gap", "|objective - best verified|"), ("primal_infeasibility", "primal infeasibility"),
+                      ("dual_infeasibility", "dual infeasibility"))
+MAX_CONVERGENCE_FIGURES = 12  # PNGs per problem; the dashboard has every instance
+
+
+def best_objectives(frame: pd.DataFrame) -> dict[str, float]:
+    """Per instance, the best objective among its verified rows, in the problem's sense."""
+    best = {}
+    for instance, group in frame[frame["verified"].astype(bool) & frame["objective"].notna()].groupby("instance", sort=True):
+        sense = group["objective_sense"].dropna()
+        values = group["objective"].astype(float)
+        best[instance] = float(values.max() if len(sense) and sense.iloc[0] == "max" else values.min())
+    return best
+
+
+def convergence_histories(frame: pd.DataFrame, run_dir: Path) -> dict[tuple[str, str], list[dict]]:
+    """Per (instance, formulation), one history per backend and settings profile: the rows'
+    first with a history (smoother ``none`` first, then by smoother and repeat), with its
+    objective gap to the instance's best verified objective."""
+    if "convergence" not in frame:
+        return {}
+    best = best_objectives(frame)
+    rows = frame[frame["convergence"].notna()].copy()
+    rows["_plain"] = rows["smoother"] != "none"
+    rows = rows.sort_values(["instance", "formulation", "backend", "settings", "_plain", "smoother", "repeat"])
+    out: dict[tuple[str, str], list[dict]] = {}
+    for (instance, formulation, backend, settings), group in rows.groupby(["instance", "formulation", "backend", "settings"], sort=True):
+        row = group.iloc[0]
+        path = Path(run_dir) / row["convergence"]
+        if not path.is_file():
+            continue
+        with np.load(path) as data:
+            history = {k: data[k] for k in data.files}
+        if instance in best:
+            floor = GAP_FLOOR * max(1.0, abs(best[instance]))
+            history["gap"] = np.maximum(np.abs(history["objective"] - best[instance]), floor)
+        else:  # no verified row: no best answer to measure a gap to
+            history["gap"] = np.full(len(history["objective"]), np.nan)
+        out.setdefault((instance, formulation), []).append({"backend": backend, "settings": settings, **history})
+    return out
+
+
+def convergence_figures(frame: pd.DataFrame, run_dir: Path, problem: str, out_dir: Path) -> list[tuple[str, Path]]:
+    """Benchopt-style convergence of one problem's NLP backends, per instance and formulation
+    (the first ``MAX_CONVERGENCE_FIGURES``): the objective gap and the infeasibilities
+    against iteration and against time, one line per backend (dashed: ``high_accuracy``)."""
+    histories = convergence_histories(frame, run_dir)
+    out = []
+    plt = pyplot()
+    for (instance, formulation), lines in list(histories.items())[:MAX_CONVERGENCE_FIGURES]:
+        fig, axes = plt.subplots(len(CONVERGENCE_PANELS), 2, figsize=(9, 7), sharex="col")
+        for line in lines:
+            style = "-" if line["settings"] == "default" else "--"
+            for row, (key, _) in enumerate(CONVERGENCE_PANELS):
+                values = np.where(line[key] > 0, line[key], np.nan)
+                for col, x in enumerate((line["iteration"], 1e3 * line["time_s"])):
+                    axes[row][col].plot(x, values, style, marker=".", ms=3, lw=1, color=backend_colour(line["backend"]),
+                                        label=f"{line['backend']} ({line['settings']})")
+        for row, (key, label) in enumerate(CONVERGENCE_PANELS):
+            if any(np.any(line[key] > 0) for line in lines):
+                for col in (0, 1):
+                    axes[row][col].set_yscale("log")
+            axes[row][0].set_ylabel(label, fontsize=8)
+        axes[-1][0].xaxis.get_major_locator().set_params(integer=True)
+        axes[-1][0].set_xlabel("iteration")
+        axes[-1][1].set_xlabel("time in the recording solve (ms)")
+        axes[0][0].set_title(f"{problem}: {instance} ({formulation})", fontsize=9, loc="left")
+        axes[0][1].legend(fontsize=6)
+        path = Path(out_dir) / f"{problem}_{safe_name(instance)}_{safe_name(formulation)}_convergence.png"
+        save(plt, fig, path)
+        out.append((f"{instance} ({formulation}): convergence of the NLP backends", path))
+    return out

@@ -32,8 +32,8 @@ from ocsuite.benchmarks.dashboard import dashboard_data
 from ocsuite.benchmarks.document import Figure, Heading, Table, Text
 from ocsuite.benchmarks.document import fmt as _fmt
 from ocsuite.benchmarks.environment import pin_rows
-from ocsuite.benchmarks.figures import (PROFILE_TAUS, cached_figures, commit_label, file_digest, frame_digest,
-                                        performance_profile, trend)
+from ocsuite.benchmarks.figures import (PROFILE_TAUS, cached_figures, commit_label, convergence_figures, file_digest,
+                                        frame_digest, performance_profile, trend)
 from ocsuite.benchmarks.history import change_blocks, read_history
 from ocsuite.benchmarks.limitations import limitations_table
 from ocsuite.benchmarks.store import RunStore, load_results
@@ -174,9 +174,14 @@ def _trend_figure(history: pd.DataFrame, problem: str, out_dir: Path) -> list:
              trend(history, problem, out_dir))]
 
 
-def _artifacts_digest(run_dir: Path, rows: pd.DataFrame) -> str:
-    names = sorted({a for a in rows["artifact"] if isinstance(a, str)}) if "artifact" in rows else []
+def _artifacts_digest(run_dir: Path, rows: pd.DataFrame, column: str = "artifact") -> str:
+    names = sorted({a for a in rows[column] if isinstance(a, str)}) if column in rows else []
     return cache.digest(*((name, file_digest(Path(run_dir) / name)) for name in names))
+
+
+# what the convergence figures read of the rows (besides the histories themselves)
+CONVERGENCE_COLUMNS = ["instance", "formulation", "backend", "settings", "smoother", "repeat", "verified", "objective",
+                       "objective_sense", "convergence"]
 
 
 # what the harness measured: a problem's figures draw answers, not these, so a new run of
@@ -188,7 +193,8 @@ def figure_jobs(frame: pd.DataFrame, run_dir: Path, out_dir: Path, profiles: dic
                 history: pd.DataFrame | None) -> list[tuple[str, tuple, partial]]:
     """(name, inputs, draw) of every drawing: a problem's own figures (its rows but their
     ``MEASURED`` columns, the arrays they name, the planned instances and the package's
-    code), its performance profile and its trend."""
+    code), its performance profile, its convergence histories (where the run has them:
+    the rows' answers and the history files) and its trend."""
     import ocsuite.problems
 
     shared = cache.source_hash(Path(ocsuite.problems.__file__).parent)
@@ -204,6 +210,10 @@ def figure_jobs(frame: pd.DataFrame, run_dir: Path, out_dir: Path, profiles: dic
             jobs.append((f"{problem}/figures", inputs, partial(spec.figures, rows, Path(run_dir), out_dir)))
         jobs.append((f"{problem}/profile", (frame_digest(profiles[problem]),),
                      partial(_profile_figure, profiles[problem], problem, out_dir)))
+        rows = frame[frame["problem"] == problem]
+        if "convergence" in rows and rows["convergence"].notna().any():
+            inputs = (frame_digest(rows[CONVERGENCE_COLUMNS]), _artifacts_digest(run_dir, rows, "convergence"), problem)
+            jobs.append((f"{problem}/convergence", inputs, partial(convergence_figures, rows, Path(run_dir), problem, out_dir)))
     for problem in sorted(history["problem"].unique()) if history is not None and len(history) else []:
         jobs.append((f"{problem}/trend", (frame_digest(history), problem), partial(_trend_figure, history, problem, out_dir)))
     return jobs
@@ -228,7 +238,8 @@ def write_report(run_dir: Path, out: Path | None = None, base: Path | None = Non
             progress.set_postfix_str(name, refresh=True)
             drawn[name] = cached_figures(name, inputs, draw, out_dir)
             progress.update()
-        figures = {p: drawn.get(f"{p}/figures", []) + drawn[f"{p}/profile"] for p in profiles}
+        figures = {p: drawn.get(f"{p}/figures", []) + drawn[f"{p}/profile"] + drawn.get(f"{p}/convergence", [])
+                   for p in profiles}
         trends = {name.split("/")[0]: found for name, found in drawn.items() if name.endswith("/trend")}
         progress.set_postfix_str("tables and claims", refresh=True)
         blocks = blocks_of(frame, info, figures, history, trends, base, Path(run_dir))
@@ -244,7 +255,7 @@ def write_report(run_dir: Path, out: Path | None = None, base: Path | None = Non
         harness = {png for name, found in drawn.items() if not name.endswith("/figures") for _, png in found}
         page = [b for b in blocks if not (isinstance(b, Figure) and b.path in harness)]
         title = f"ocsuite: run {info.get('run_id', '?')}, suite {info.get('suite', '?')}"
-        (out_dir / "report.html").write_text(document.to_html(page, title, dashboard_data(frame, profiles, history)))
+        (out_dir / "report.html").write_text(document.to_html(page, title, dashboard_data(frame, profiles, history, Path(run_dir))))
         progress.update()
     cache.prune()
     return path

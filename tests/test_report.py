@@ -9,6 +9,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from tests.conftest import REPO, run_cli
@@ -24,13 +25,23 @@ CASES = [
 ]
 
 
+def _smoke_with_convergence(directory: Path) -> Path:
+    """The smoke suite with ``convergence = true``: the NLP rows get convergence histories."""
+    text = (REPO / "benchmarks" / "smoke.toml").read_text()
+    path = directory / "smoke-convergence.toml"
+    path.write_text(text.replace("\nrepeats = 1\n", "\nrepeats = 1\nconvergence = true\n", 1))
+    assert "convergence = true" in path.read_text()
+    return path
+
+
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
+    suite = _smoke_with_convergence(root)
     shards = []
     for index, selection in enumerate(CASES):
         out = root / f"part{index}"
-        proc = run_cli("run", "--suite", "smoke", *selection, "--out", str(out))
+        proc = run_cli("run", "--suite", str(suite), *selection, "--out", str(out))
         assert proc.returncode == 0, proc.stderr
         shards.append(str(out))
     merged = root / "run"
@@ -72,6 +83,56 @@ def test_report_twice_gives_identical_files(run_dir, report_dir, tmp_path, monke
         assert section in markdown
     # every table of the Markdown has its CSV
     assert (first / "tables" / "claims.csv").is_file() and (first / "tables" / "stiffness_shaping-backends.csv").is_file()
+
+
+def test_convergence_histories_of_the_nlp_rows(run_dir, report_dir):
+    import numpy as np
+
+    from ocsuite.benchmarks.store import load_results
+
+    frame, _ = load_results(run_dir)
+    with_history = frame[frame["convergence"].notna()]
+    # the CasADi NLP rows of stiffness_shaping (one per case); planning's sequences and the QPs have none
+    assert set(with_history["problem"]) == {"stiffness_shaping"}
+    assert set(with_history["backend"]) == {"casadi-ipopt", "casadi-sqpmethod"} and (with_history["repeat"] == 0).all()
+    nlp = frame[(frame["problem"] == "stiffness_shaping")]
+    assert len(with_history) == len(nlp) == 4
+    for row in with_history.itertuples():
+        with np.load(run_dir / row.convergence) as data:
+            history = {k: data[k] for k in data.files}
+        # iteration 0 is the start point: a solve of n iterations has n + 1 entries, as the timed row's
+        assert len(history["iteration"]) == len(history["time_s"]) == row.iterations + 1 == int(history["iterations"]) + 1
+        assert history["objective"][-1] == pytest.approx(row.objective, rel=1e-9, abs=0)
+        assert np.all(np.diff(history["time_s"]) > 0) and history["time_s"][0] > 0
+        assert history["primal_infeasibility"][-1] < 1e-6 < history["primal_infeasibility"][0]
+        assert history["dual_infeasibility"][-1] < 1e-6
+    # drawn for the report: one PNG per instance and formulation, in the Markdown
+    markdown = (report_dir / "report.md").read_text()
+    for instance in sorted(set(with_history["instance"])):
+        name = f"stiffness_shaping_{instance}_eq10_convergence.png"
+        assert (report_dir / name).is_file() and f"]({name})" in markdown
+
+
+def test_recording_leaves_the_timed_rows_alone(run_dir, tmp_path):
+    """The same cases without ``convergence``: no history, and the same iterations and answers."""
+    out = tmp_path / "plain"
+    proc = run_cli("run", "--suite", "smoke", *CASES[0], "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    plain = pd.read_parquet(out / "results.parquet").set_index("case_id")
+    assert "convergence" not in plain and not list((out / "artifacts").glob("*.convergence.npz"))
+    recorded = pd.read_parquet(run_dir / "results.parquet").set_index("case_id").loc[plain.index]
+    assert recorded["convergence"].notna().any()
+    assert plain["iterations"].tolist() == recorded["iterations"].tolist()
+    assert plain["objective"].tolist() == recorded["objective"].tolist()
+    assert not any("convergence" in line for line in (out / "report.md").read_text().splitlines())
+
+
+def test_a_bad_convergence_key_is_one_error_line(tmp_path):
+    suite = tmp_path / "bad.toml"
+    suite.write_text((REPO / "benchmarks" / "smoke.toml").read_text().replace("\nrepeats = 1\n", '\nrepeats = 1\nconvergence = "yes"\n', 1))
+    proc = run_cli("run", "--suite", str(suite), "--out", str(tmp_path / "run"))
+    assert proc.returncode == 2 and not (tmp_path / "run").exists()
+    assert len(proc.stderr.strip().splitlines()) == 1 and "convergence" in proc.stderr, proc.stderr
 
 
 def _regenerate(results: Path, tmp_path: Path) -> Path:
@@ -252,6 +313,15 @@ def test_dashboard_in_a_headless_browser(report_dir, tmp_path):
     # sortable and filterable tables
     assert check["sorted"] == sorted(check["sorted"], reverse=True)
     assert check["filtered"] == [check["sorted"][0]] and check["count"].startswith("1 of ")
+    # convergence figures: hidden for a problem without histories, every NLP backend's for
+    # stiffness_shaping, and the backend selector keeps that backend's lines
+    assert not first["plots"]["plot-convergence-iteration"]["shown"]
+    for axis in ("iteration", "time"):
+        plot = other["plots"][f"plot-convergence-{axis}"]
+        assert plot["shown"] and plot["svg"] > 0 and f"against {axis}" in plot["title"]
+        assert set(plot["backends"]) == {"casadi-ipopt", "casadi-sqpmethod"}
+        assert one["plots"][f"plot-convergence-{axis}"]["shown"]
+        assert set(one["plots"][f"plot-convergence-{axis}"]["backends"]) == {"casadi-ipopt"}
     # a link's fragment selects the view
     from_hash = check["from_hash"]
     assert from_hash["problem"] == problems[0] and from_hash["backend"] == "scipy-highs" and from_hash["sections"] == [problems[0]]
