@@ -229,12 +229,15 @@ def convergence_histories(frame: pd.DataFrame, run_dir: Path) -> dict[tuple[str,
 
 def convergence_figures(frame: pd.DataFrame, run_dir: Path, problem: str, out_dir: Path) -> list[tuple[str, Path]]:
     """Benchopt-style convergence of one problem's NLP backends, per instance and formulation
-    (the first ``MAX_CONVERGENCE_FIGURES``): the objective gap and the infeasibilities
+    (the first ``MAX_CONVERGENCE_FIGURES``, named instances before members of families): the objective gap and the infeasibilities
     against iteration and against time, one line per backend (dashed: ``high_accuracy``)."""
     histories = convergence_histories(frame, run_dir)
     out = []
     plt = pyplot()
-    for (instance, formulation), lines in list(histories.items())[:MAX_CONVERGENCE_FIGURES]:
+    # named instances first, then the members of expanded families (grid points, maps: "family/...")
+    pairs = sorted(histories, key=lambda pair: ("/" in pair[0], pair))
+    for instance, formulation in pairs[:MAX_CONVERGENCE_FIGURES]:
+        lines = histories[(instance, formulation)]
         fig, axes = plt.subplots(len(CONVERGENCE_PANELS), 2, figsize=(9, 7), sharex="col")
         for line in lines:
             style = "-" if line["settings"] == "default" else "--"

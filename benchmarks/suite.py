@@ -139,7 +139,8 @@ def expand_entry(instances: list[Instance], entry: dict, sel: Selection,
                  suite: str, repeats: int, timeout_s: float, seed: int, where: str, planned: int = 0,
                  convergence: bool = False) -> list[Case]:
     """The cases of one entry; ``planned`` cases before it count towards the limit of cases
-    per run; ``convergence``: the cases record their convergence histories."""
+    per run; ``convergence``: the cases of the entry's first smoother (``none`` in the
+    bundled suites) record their convergence histories."""
     all_backends = sorted(solvers.backends())
     all_smoothers = sorted(solvers.smoother_registry())
     backend_names = entry.get("backends", all_backends)
@@ -188,6 +189,8 @@ def expand_entry(instances: list[Instance], entry: dict, sel: Selection,
             if total > current_limits().cases:
                 raise limit_error(where, total, "cases", at_least=True)
             version = formulation_version(inst, formulation)
+            # a solve is the same whatever smooths its answer: one history, on the first smoother's cases
+            recorded = smoothers[0] if convergence and smoothers else None
             for backend in backends:
                 for setting in settings:
                     for smoother in smoothers:
@@ -197,7 +200,8 @@ def expand_entry(instances: list[Instance], entry: dict, sel: Selection,
                                 case_id=cid, suite=suite, problem=inst.problem, instance=inst.name,
                                 source=inst.source, formulation=formulation, backend=backend,
                                 settings=setting, smoother=smoother, repeat=repeat, seed=_seed(seed, cid),
-                                timeout_s=timeout_s, formulation_version=version, convergence=convergence))
+                                timeout_s=timeout_s, formulation_version=version,
+                                convergence=smoother == recorded))
     return cases
 
 
