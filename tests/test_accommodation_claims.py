@@ -64,7 +64,8 @@ def cold_cache(monkeypatch, tmp_path):
     monkeypatch.setenv("OCSUITE_CACHE_DIR", str(tmp_path))
 
 
-def test_basis_count_fails_with_one_basis_matrix_too_many(monkeypatch, cold_cache):
+@pytest.mark.usefixtures("cold_cache")
+def test_basis_count_fails_with_one_basis_matrix_too_many(monkeypatch):
     real = ac.basis_coefficients
 
     def one_more(A):  # move weight from a_1 and a_2 onto both arms of pair (1, 2): still A, one more non-zero
@@ -81,8 +82,9 @@ def test_basis_count_fails_with_one_basis_matrix_too_many(monkeypatch, cold_cach
     assert verdict("gp-sec22-basis-count") == "no"
 
 
+@pytest.mark.usefixtures("cold_cache")
 @pytest.mark.parametrize("damage", [lambda a: a * (1 + 1e-9), lambda a: np.where(a == a.max(), -a, a)])
-def test_basis_count_fails_when_the_coefficients_do_not_rebuild_A(monkeypatch, cold_cache, damage):
+def test_basis_count_fails_when_the_coefficients_do_not_rebuild_A(monkeypatch, damage):
     real = ac.basis_coefficients
     monkeypatch.setattr(ac, "basis_coefficients", lambda A: damage(real(A)))
     assert verdict("gp-sec22-basis-count") == "no"
