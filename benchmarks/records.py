@@ -86,6 +86,10 @@ CORE_COLUMNS = (
     "primal_residual", "iterations", "build_time_s", "solve_time_s", "smooth_time_s",
     "wall_time_s", "backend_status", "message",
 )
+# numbers, NaN where a row has none: a column of a run whose every row lacks one (each
+# crashed) is still numeric in the table
+NUMBER_COLUMNS = ("objective", "primal_residual", "iterations", "build_time_s", "solve_time_s", "smooth_time_s",
+                  "wall_time_s", "backend_solve_time_s", "timeout_s", "tolerance_scale")
 EXTRA_COLUMNS = ("case_id", "objective_sense", "backend_solve_time_s", "timeout_s", "executor", "workers",
                  "warm_start", "tolerance_scale", "formulation_version", "schema_version")
 

@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ocsuite.benchmarks.lock import check_free, hold, release
-from ocsuite.benchmarks.records import CORE_COLUMNS, EXTRA_COLUMNS, SCHEMA_VERSION, Case, Row, Source
+from ocsuite.benchmarks.records import CORE_COLUMNS, EXTRA_COLUMNS, NUMBER_COLUMNS, SCHEMA_VERSION, Case, Row, Source
 from ocsuite.problems import get_problem, problem_names
 from ocsuite.problems.errors import InputError
 from ocsuite.problems.instances import Instance, bundled_files, load_instance_file
@@ -67,6 +67,9 @@ def rows_to_frame(rows: list[dict]) -> pd.DataFrame:
     for col in ("verified", "success"):
         if col in frame:
             frame[col] = frame[col].fillna(False).astype(bool)
+    for col in NUMBER_COLUMNS:
+        if col in frame:
+            frame[col] = pd.to_numeric(frame[col])
     for problem in sorted(frame["problem"].dropna().unique()) if "problem" in frame else []:
         if problem in problem_names():
             frame = get_problem(problem).derive(frame)

@@ -9,17 +9,19 @@ expected, and nothing runs before the whole file has passed.
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import sys
 from collections import Counter
 from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Iterator
-
-import jsonschema
+from typing import TYPE_CHECKING, Any, Iterable, Iterator
 
 from ocsuite.problems.errors import InputError
+
+if TYPE_CHECKING:
+    import jsonschema
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -189,11 +191,16 @@ def _at(doc: Any, where: list) -> Any:
     return doc
 
 
-# TOML tells integers from floats: an "integer" is an int (jsonschema would also take 5.0 or 1e30)
-_Validator = jsonschema.validators.extend(
-    jsonschema.Draft202012Validator,
-    type_checker=jsonschema.Draft202012Validator.TYPE_CHECKER.redefine(
-        "integer", lambda _checker, value: isinstance(value, int) and not isinstance(value, bool)))
+@functools.lru_cache(maxsize=1)
+def _validator_class():
+    """The schema validator (jsonschema is imported here: a worker never validates).
+    TOML tells integers from floats: an "integer" is an int (jsonschema would also take 5.0 or 1e30)."""
+    import jsonschema
+
+    return jsonschema.validators.extend(
+        jsonschema.Draft202012Validator,
+        type_checker=jsonschema.Draft202012Validator.TYPE_CHECKER.redefine(
+            "integer", lambda _checker, value: isinstance(value, int) and not isinstance(value, bool)))
 
 
 def validate(doc: dict, schema: dict, path: Path | str) -> None:
@@ -204,7 +211,9 @@ def validate(doc: dict, schema: dict, path: Path | str) -> None:
         if isinstance(value, float):
             raise InputError(f"{path}: {key_path(bad)}: expected a finite number, got nan or inf")
         raise InputError(f"{path}: {key_path(bad)}: expected an integer of at most 64 bits (TOML's range), got {_describe(value)}")
-    validator = _Validator(schema)
+    import jsonschema
+
+    validator = _validator_class()(schema)
     error = jsonschema.exceptions.best_match(validator.iter_errors(doc))
     if error is not None:
         raise InputError(schema_error_line(path, error))

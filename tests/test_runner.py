@@ -43,6 +43,17 @@ def test_segfault_and_hang_cost_one_row_each(tmp_path):
     assert set(pd.read_csv(out / "results.csv")["status"]) == {"crashed", "timeout", "unavailable", "optimal"}
 
 
+def test_a_run_whose_every_row_crashed_still_writes_its_tables_and_report(tmp_path):
+    out = tmp_path / "run"
+    proc = run_cli("run", "--problem-file", str(BUNDLED), "--instance", "centre-isotropic-tension-only",
+                   "--backend", "test-segfault", "--smoother", "none", "--out", str(out), plugins=PLUGINS)
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    frame = pd.read_parquet(out / "results.parquet")
+    assert set(frame["status"]) == {"crashed"} and frame["solve_time_s"].dtype == float
+    assert "test-segfault" in (out / "report.md").read_text()
+
+
 def test_killed_run_resumes_with_every_case_once(tmp_path):
     out = tmp_path / "run"
     env = {**os.environ, "PYTHONPATH": str(REPO), "OCSUITE_PLUGINS": PLUGINS}
