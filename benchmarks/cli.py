@@ -187,8 +187,8 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     if (args.executor == "dask") != bool(args.scheduler):
         raise InputError("--scheduler: expected an address with --executor dask, and only with it")
 
+    environment.pin_threads()  # before any worker process or server starts: they inherit this environment
     if args.executor == "local":
-        environment.pin_threads()  # before the worker server starts: the workers inherit its environment
         start_worker_server()
     pending = _resume_plan(args, argv) if args.resume else _new_plan(args, argv)
     store = None
@@ -329,9 +329,6 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
 @contextlib.contextmanager
 def _executor(args: argparse.Namespace):
     """``(workers, execute)`` for the chosen executor; ``execute(cases, store, instances, plugins, progress)``."""
-    from ocsuite.benchmarks import environment
-
-    environment.pin_threads()  # before any worker process starts
     if args.executor == "local":
         from ocsuite.benchmarks.runner import run_local
 

@@ -1,10 +1,10 @@
 """The data of the interactive HTML page: per problem and settings profile, Plotly figures
 (as plain JSON: data and layout) of the performance profile, the solve times per backend,
-the success and false-success rates, the objective per instance, the trend across
-runs and, where the run has convergence histories, per instance and formulation the
-objective gap and the infeasibilities against iteration and against time. ``dashboard.js`` in the page picks the figures of the selected problem and
-settings and shows the traces of the selected backends (every trace of a backend names
-it in ``meta.backend``). Text shown by Plotly (names, hover text) is HTML-escaped here:
+the success and false-success rates, the objective per instance, the trend across runs
+and, where the run has convergence histories, per instance and formulation the objective
+gap and the infeasibilities against iteration and against time. ``dashboard.js`` in the
+page picks the figures of the selected problem and settings and shows the traces of the
+selected backends (every trace of a backend names it in ``meta.backend``). Text shown by Plotly (names, hover text) is HTML-escaped here:
 Plotly renders a few tags and entities, so input could otherwise style or break a label.
 """
 
@@ -156,14 +156,15 @@ def convergence_figure(lines: list[dict], label: str, axis: str) -> dict:
     return {"data": data, "layout": _layout(f"{label}: convergence against {axis}", height=520, **axes)}
 
 
-def convergence_data(rows: pd.DataFrame, run_dir: Path) -> dict | None:
+def convergence_data(histories: dict[tuple[str, str], list[dict]], settings: str) -> dict | None:
     """Per instance and formulation of one settings profile (labelled ``instance (formulation)``):
     its convergence figures against iteration and against time; None without histories."""
-    histories = convergence_histories(rows, run_dir)
     out = {}
     for (instance, formulation), lines in histories.items():
-        label = f"{instance} ({formulation})"
-        out[label] = {axis: convergence_figure(lines, label, axis) for axis in ("iteration", "time")}
+        lines = [line for line in lines if line["settings"] == settings]
+        if lines:
+            label = f"{instance} ({formulation})"
+            out[label] = {axis: convergence_figure(lines, label, axis) for axis in ("iteration", "time")}
     return out or None
 
 
@@ -174,6 +175,8 @@ def dashboard_data(frame: pd.DataFrame, profiles: dict[str, pd.DataFrame], histo
     out = {}
     with_histories = False
     for problem, group in frame.groupby("problem", sort=True):
+        # read once per problem: each gap is to the best verified answer of any settings profile, as in the PNGs
+        histories = convergence_histories(group, run_dir) if run_dir is not None else {}
         settings = {}
         for name, rows in group.groupby("settings", sort=True):
             profile = profiles.get(problem)
@@ -182,7 +185,7 @@ def dashboard_data(frame: pd.DataFrame, profiles: dict[str, pd.DataFrame], histo
                        "times": times_figure(rows, problem, name), "success": success_figure(rows, problem, name),
                        "objectives": objectives_figure(rows, problem, name),
                        "trend": trend_figure(history, problem, name) if history is not None else None}
-            convergence = convergence_data(rows, run_dir) if run_dir is not None else None
+            convergence = convergence_data(histories, name)
             if convergence:
                 figures["convergence"] = convergence
                 with_histories = True

@@ -230,8 +230,9 @@ def convergence_histories(frame: pd.DataFrame, run_dir: Path) -> dict[tuple[str,
 
 def convergence_figures(frame: pd.DataFrame, run_dir: Path, problem: str, out_dir: Path) -> list[tuple[str, Path]]:
     """Benchopt-style convergence of one problem's NLP backends, per instance and formulation
-    (the first ``MAX_CONVERGENCE_FIGURES``, named instances before members of families): the objective gap and the infeasibilities
-    against iteration and against time, one line per backend (dashed: ``high_accuracy``)."""
+    (the first ``MAX_CONVERGENCE_FIGURES``, named instances before members of families):
+    the objective gap and the infeasibilities against iteration and against time, one line
+    per backend (dashed: ``high_accuracy``)."""
     histories = convergence_histories(frame, run_dir)
     out = []
     plt = pyplot()

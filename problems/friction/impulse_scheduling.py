@@ -211,16 +211,18 @@ class ControlTask:
         """Whether the last control sample moved the mass by more than the elastic limit."""
         return abs(self.state[0] - self.pid[1]) > self.elastic_limit
 
-    def apply(self, width: int, sign: int, enabled: bool) -> None:
+    def apply(self, width: int, sign: int, enabled: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Run one impulse period with this decision; its positions and inputs per sample."""
         from ocsuite.problems.friction.plant import hybrid_period  # numba, loaded where the loop first runs
 
         c = self.controller
         start = self.k * self.period_samples
         ref = self.reference[start:start + self.period_samples]
-        hybrid_period(self.state, self.pid, ref, float(sign) * c["pulse_height"], int(width), bool(enabled),
-                      np.array([c["kp"], c["ki"], c["kd"]]), self.period_samples, self.sample_period,
-                      friction.SUBSTEPS, self.plant)
+        out = hybrid_period(self.state, self.pid, ref, float(sign) * c["pulse_height"], int(width), bool(enabled),
+                            np.array([c["kp"], c["ki"], c["kd"]]), self.period_samples, self.sample_period,
+                            friction.SUBSTEPS, self.plant)
         self.k += 1
+        return out
 
 
 @dataclass(frozen=True)
@@ -312,22 +314,10 @@ def mean_peak_to_peak(levels: np.ndarray, threshold: float) -> float:
 
 def replay(instance: Instance, decisions: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Positions and inputs per sample, re-simulated from rest from the decisions."""
-    from ocsuite.problems.friction.plant import hybrid_period
-
     task = build(instance, "closed-loop")
     task.reset(reference)
-    positions, inputs = [], []
-    c = task.controller
-    for width, sign, enabled in decisions:
-        start = task.k * task.period_samples
-        ref = task.reference[start:start + task.period_samples]
-        pos, u = hybrid_period(task.state, task.pid, ref, float(sign) * c["pulse_height"], int(width),
-                               bool(enabled), np.array([c["kp"], c["ki"], c["kd"]]), task.period_samples,
-                               task.sample_period, friction.SUBSTEPS, task.plant)
-        task.k += 1
-        positions.append(pos)
-        inputs.append(u)
-    return np.concatenate(positions), np.concatenate(inputs)
+    periods = [task.apply(int(width), int(sign), bool(enabled)) for width, sign, enabled in decisions]
+    return np.concatenate([pos for pos, _ in periods]), np.concatenate([u for _, u in periods])
 
 
 def verify(instance: Instance, formulation: str, x: np.ndarray, given: ControlData | None = None) -> Verification:
