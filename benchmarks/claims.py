@@ -49,20 +49,81 @@ def fmt(value: float) -> str:
     return f"{value:.4g}"
 
 
-def claims_table(frame: pd.DataFrame) -> document.Table:
-    """Every registered problem's claims, in registry order, judged on the run's rows."""
+def _verdict(result: tuple[str, bool] | None) -> tuple[str, str]:
+    if result is None:
+        return "-", "not run"
+    return result[0], "yes" if result[1] else "no"
+
+
+def _judged(frame: pd.DataFrame):
+    """(problem, claim, suite value, verdict, sensitivity rows) for every registered claim."""
     from ocsuite.problems import problems
 
-    rows = []
     for problem in problems().values():
         for claim in problem.claims():
-            result = claim.check(frame)
-            if result is None:
-                suite_value, verdict = "-", "not run"
-            else:
-                suite_value, reproduced = result
-                verdict = "yes" if reproduced else "no"
-            note = claim.cause() if verdict == "no" and claim.cause is not None else ""
-            rows.append([claim.key, problem.name, claim.paper, claim.statement, claim.paper_value, suite_value, claim.rule, verdict, note])
-    return document.table("claims", ["claim", "problem", "paper", "statement", "paper value", "suite value", "rule", "reproduced",
-                                     "note"], rows)
+            value, verdict = _verdict(claim.check(frame))
+            variants = claim.sensitivity(frame) if claim.sensitivity is not None and verdict != "not run" else []
+            yield problem, claim, value, verdict, variants
+
+
+def sensitivity_summary(verdict: str, variants: list) -> str:
+    """"robust" when no alternative flips the verdict; otherwise the choices it hinges on."""
+    if verdict == "not run":
+        return "-"
+    if not variants:
+        return "no unprinted choice"
+    flips = {}
+    for v in variants:
+        if v.reproduced is not None and ("yes" if v.reproduced else "no") != verdict:
+            flips.setdefault(v.choice, []).append(v.alternative)
+    judged = sum(v.reproduced is not None for v in variants if not v.default)
+    if not flips:
+        return f"robust ({judged} alternatives of {len({v.choice for v in variants})} choices)"
+    return "hinges on " + "; ".join(f"{choice} ({', '.join(alts)} flips it)" for choice, alts in flips.items())
+
+
+def claims_tables(frame: pd.DataFrame) -> tuple[document.Table, document.Table]:
+    """The claims table (every registered problem's claims, in registry order, judged on the
+    run's rows, each with its scope and how its verdict depends on unprinted choices) and
+    the sensitivity table (the verdict under each alternative of each such choice)."""
+    rows, sensitivity = [], []
+    for problem, claim, value, verdict, variants in _judged(frame):
+        note = claim.cause() if verdict == "no" and claim.cause is not None else ""
+        rows.append([claim.key, claim.scope, problem.name, claim.paper, claim.statement, claim.paper_value, value,
+                     claim.rule, verdict, sensitivity_summary(verdict, variants), note])
+        for v in variants:
+            sensitivity.append([claim.key, claim.scope, v.choice, v.alternative, "yes" if v.default else "", v.suite_value,
+                                "-" if v.reproduced is None else ("yes" if v.reproduced else "no")])
+    claims = document.table("claims", ["claim", "scope", "problem", "paper", "statement", "paper value", "suite value", "rule",
+                                       "reproduced", "sensitivity", "note"], rows)
+    table = document.table("claims-sensitivity", ["claim", "scope", "choice", "alternative", "suite default", "suite value",
+                                                  "reproduced"], sensitivity)
+    return claims, table
+
+
+def claims_table(frame: pd.DataFrame) -> document.Table:
+    return claims_tables(frame)[0]
+
+
+def scope_counts(claims: pd.DataFrame) -> dict[str, dict[str, int]]:
+    """Per scope, the verdict counts of a claims table (as written to ``tables/claims.csv``)."""
+    from ocsuite.problems.base import SCOPES
+
+    out = {}
+    for scope in SCOPES:
+        verdicts = claims.loc[claims["scope"] == scope, "reproduced"].value_counts() if "scope" in claims else pd.Series(dtype=int)
+        out[scope] = {v: int(verdicts.get(v, 0)) for v in ("yes", "no", "not run")}
+    return out
+
+
+def scope_summary(claims: pd.DataFrame) -> str:
+    """"paper claims: 9 yes, 4 no, 2 not run; suite extensions (robustness, mechanism): ...": a
+    "no" of an extension never reads as the paper failing."""
+    counts = scope_counts(claims)
+
+    def line(c: dict) -> str:
+        return ", ".join(f"{c[v]} {v}" for v in ("yes", "no", "not run"))
+
+    extension = {v: counts["robustness"][v] + counts["mechanism"][v] for v in ("yes", "no", "not run")}
+    return (f"paper claims: {line(counts['paper'])}; suite extensions (robustness {sum(counts['robustness'].values())}, "
+            f"mechanism {sum(counts['mechanism'].values())}): {line(extension)}")

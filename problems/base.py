@@ -20,9 +20,35 @@ if TYPE_CHECKING:
     import pandas as pd
 
 
+#: What a claims-table row asks. ``paper``: the paper's sentence on the paper's case, as
+#: close to its wording as the text allows. ``robustness``: the same claim over perturbed
+#: draws, other steps or other points (the suite's question, not the paper's).
+#: ``mechanism``: an ablation asking whether the stated cause produces the effect.
+SCOPES = ("paper", "robustness", "mechanism")
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    """A claim's verdict under one alternative of one choice the paper does not print
+    (the suite's default is one of the alternatives, marked ``default``)."""
+
+    choice: str         # what the paper leaves open, e.g. "when d1 is read"
+    alternative: str    # this value of it, e.g. "one impulse period after the pulse"
+    suite_value: str    # what the claim's check measures under it
+    reproduced: bool | None  # None: the claim cannot be judged under it
+    default: bool = False
+
+
 @dataclass(frozen=True)
 class Claim:
-    """A claim of a paper that the suite checks against a run's rows."""
+    """A claim of a paper that the suite checks against a run's rows.
+
+    ``check(frame)`` returns (the suite's value as text, whether the rule holds), or None
+    when the run has no rows for it. ``cause()`` is shown beside a "no": it says "cause"
+    only when an experiment removed the cause in a model variant and the claim then held,
+    otherwise what was measured and "cause not established". ``sensitivity(frame)`` lists
+    the verdict under each alternative of each unprinted choice the verdict depends on
+    (the claims' sensitivity table)."""
 
     key: str
     paper: str       # which paper and where
@@ -30,8 +56,13 @@ class Claim:
     paper_value: str
     rule: str        # when the suite's value counts as reproducing it
     check: Callable[[pd.DataFrame], tuple[str, bool] | None]  # None: no rows for it in this run
-    #: where the suite does not reproduce the claim: the cause it has measured (shown with a "no")
     cause: Callable[[], str] | None = None
+    scope: str = "paper"  # one of SCOPES
+    sensitivity: Callable[[pd.DataFrame], list[Sensitivity]] | None = None
+
+    def __post_init__(self) -> None:
+        if self.scope not in SCOPES:
+            raise ValueError(f"claim {self.key}: scope: expected one of {', '.join(SCOPES)}, got {self.scope!r}")
 
 
 class Problem:
@@ -119,4 +150,11 @@ class Problem:
     def known_limitations_file(self) -> Path | None:
         """A TOML file of known causes of failed rows (see :mod:`ocsuite.benchmarks.limitations`)."""
         path = self.package_dir / "known_limitations.toml"
+        return path if path.is_file() else None
+
+    def configuration_file(self) -> Path | None:
+        """A TOML file naming every value of the paper's configuration that the instance
+        files use: printed by the paper, or a documented choice (see
+        :mod:`ocsuite.problems.configuration`)."""
+        path = self.package_dir / "configuration.toml"
         return path if path.is_file() else None
