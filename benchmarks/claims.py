@@ -62,14 +62,16 @@ def _judged(frame: pd.DataFrame):
     for problem in problems().values():
         for claim in problem.claims():
             value, verdict = _verdict(claim.check(frame))
-            variants = claim.sensitivity(frame) if claim.sensitivity is not None and verdict != "not run" else []
+            variants = claim.sensitivity(frame) if claim.sensitivity is not None and verdict != "not run" else None
             yield problem, claim, value, verdict, variants
 
 
-def sensitivity_summary(verdict: str, variants: list) -> str:
+def sensitivity_summary(verdict: str, variants: list | None) -> str:
     """"robust" when no alternative flips the verdict; otherwise the choices it hinges on."""
     if verdict == "not run":
         return "-"
+    if variants is None:
+        return "not assessed"
     if not variants:
         return "no unprinted choice"
     flips = {}
@@ -79,7 +81,7 @@ def sensitivity_summary(verdict: str, variants: list) -> str:
     judged = sum(v.reproduced is not None for v in variants if not v.default)
     if not flips:
         return f"robust ({judged} alternatives of {len({v.choice for v in variants})} choices)"
-    return "hinges on " + "; ".join(f"{choice} ({', '.join(alts)} flips it)" for choice, alts in flips.items())
+    return "hinges on " + "; ".join(f"{choice} (flipped by {', '.join(alts)})" for choice, alts in flips.items())
 
 
 def claims_tables(frame: pd.DataFrame) -> tuple[document.Table, document.Table]:
@@ -91,7 +93,7 @@ def claims_tables(frame: pd.DataFrame) -> tuple[document.Table, document.Table]:
         note = claim.cause() if verdict == "no" and claim.cause is not None else ""
         rows.append([claim.key, claim.scope, problem.name, claim.paper, claim.statement, claim.paper_value, value,
                      claim.rule, verdict, sensitivity_summary(verdict, variants), note])
-        for v in variants:
+        for v in variants or []:
             sensitivity.append([claim.key, claim.scope, v.choice, v.alternative, "yes" if v.default else "", v.suite_value,
                                 "-" if v.reproduced is None else ("yes" if v.reproduced else "no")])
     claims = document.table("claims", ["claim", "scope", "problem", "paper", "statement", "paper value", "suite value", "rule",

@@ -34,7 +34,8 @@ def test_a_verdict_follows_its_rule():
     outside, values = verdicts(impulse_rows(1.6e-6))
     assert inside["vd-eq12-steady-state"] == "yes" and outside["vd-eq12-steady-state"] == "no"
     assert "1.067 x dead zone/2" in values["vd-eq12-steady-state"]
-    assert inside["vd-sec34-factor-4"] == "not run"  # judged over Monte-Carlo draws only
+    assert inside["vd-sec34-factor-4"] == "yes"  # the paper's claim, on the paper step
+    assert inside["vd-sec34-factor-4-draws"] == "not run"  # the suite's extension, over the Monte-Carlo draws only
     assert inside["vd-fig7-limit-cycle"] == "not run"  # no pid-impulse row
 
 
@@ -44,4 +45,7 @@ def test_a_claim_not_reproduced_gives_its_measured_cause():
 
     assert notes(impulse_rows(1.4e-6))["vd-eq12-steady-state"] == ""
     cause = notes(impulse_rows(1.6e-6))["vd-eq12-steady-state"]
-    assert "sigma_1/sigma_0 = 26.7 ms" in cause and "1.56 d1" in cause  # measured on the model, not written down
+    # the note names its experiment and what the experiment gave, measured on the model
+    assert "sigma_1/sigma_0 = 26.7 ms" in cause and "experiment: sigma_1 / 10, the pole at 2.67 ms" in cause
+    assert cause.startswith("cause: ") == ("the claim holds" in cause)
+    assert "x dead zone/2" in cause.split("experiment")[1]

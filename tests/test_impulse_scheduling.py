@@ -52,7 +52,8 @@ def test_displacement_table_and_derived_bounds(tasks):
     first = task.usable[0]
     # d1: the first width that keeps more than half of its peak displacement at rest (Sec. 3.1)
     assert design["table"][first] > 0.5 * design["table_peak"][first]
-    assert design["table"][first - 1] <= 0.5 * design["table_peak"][first - 1]
+    assert all(design["table"][k] <= 0.5 * design["table_peak"][k] for k in range(first))
+    assert task.widths[first] * task.sample_period == pytest.approx(0.001)  # |f_p| = 3 on the printed 1 ms grid
     assert task.d1 == task.table[first] and task.d2 == task.table[task.usable[1]]
     assert task.dead_zone == pytest.approx((task.d2 - task.d1) / 2)  # eq. 11
     assert task.switching_bound == pytest.approx(0.95 * task.d1 / 2)  # eq. 10
@@ -166,7 +167,7 @@ def test_offset_pulses_count_what_eq9_widened(tasks):
     its rule), and dead-zone-only differs from it exactly where eq. 9 acted."""
     from ocsuite.problems.friction import controllers
 
-    for name in ("paper-step", "step-0.0003", "monte-carlo-small/draw=0003"):
+    for name in ("suite-tuned-step", "paper-step", "step-0.0003", "monte-carlo-small/draw=0003"):
         inst = tasks[name]
         task, data = im.build(inst, "closed-loop"), im.data(inst, "closed-loop")
         widened = []
@@ -182,5 +183,8 @@ def test_offset_pulses_count_what_eq9_widened(tasks):
         _, ablation = run(inst, "dead-zone-only")
         same = np.array_equal(offset.x, run(inst, "dead-zone-only")[0].x)
         assert same == (sum(widened) == 0) and ablation.verified
-    assert im.verify(tasks["step-0.0003"], "closed-loop", run(tasks["step-0.0003"], "limit-cycle-offset")[0].x,
-                     im.data(tasks["step-0.0003"], "closed-loop")).metrics["offset_pulses"] >= 1
+    # on the suite-tuned grid (0.25 ms) eq. 9's band is not empty and it widens pulses; on the
+    # printed 1 ms grid d2 - d1 > d1 and the band is empty
+    tuned = tasks["suite-tuned-step"]
+    assert im.verify(tuned, "closed-loop", run(tuned, "limit-cycle-offset")[0].x,
+                     im.data(tuned, "closed-loop")).metrics["offset_pulses"] >= 1

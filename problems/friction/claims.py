@@ -1,115 +1,269 @@
-"""The claims of van Duin et al. that the suite checks: the limit cycle, eqs. 10-12 and the
-factor of 4."""
+"""The claims of van Duin et al. that the suite checks: the limit cycle (Fig. 7), the
+increment precondition (Sec. 3.2), eq. 12, the factor of 4 and Fig. 9's sequence.
+
+``paper`` rows judge the paper's sentence on the paper step (``paper-step``: the printed
+configuration of Sec. 2.3 with the documented choices of ``configuration.toml``);
+``robustness`` rows ask the same over the Monte-Carlo draws or the other steps;
+``mechanism`` rows ask whether eq. 9's shifts, the stated cause, produce the effect. Each
+check takes its thresholds as keyword arguments, so the sensitivity rows re-judge the same
+rows under another reading of the sentence as well as under another configuration
+(:mod:`ocsuite.problems.friction.experiments`).
+"""
 
 from __future__ import annotations
 
+import math
 
 from ocsuite.benchmarks.claims import fmt as _g
 from ocsuite.benchmarks.claims import has_metrics as _has
 from ocsuite.benchmarks.claims import rows_of as _rows
-from ocsuite.problems.base import Claim
+from ocsuite.problems.base import Claim, Sensitivity
 from ocsuite.problems.friction.impulse_scheduling import DRAW
+
+STEP = "paper-step"
+
 
 def _impulse(frame, instance, backend):
     return _rows(frame, "impulse_scheduling", instance, backend=backend, successful=False).query("verified")
 
 
-def vd_limit_cycle(frame):
-    rows = _impulse(frame, "paper-step", "pid-impulse")
-    if not _has(rows, "limit_cycle_pp", "d1"):
+def _one(frame, backend, *metrics):
+    rows = _impulse(frame, STEP, backend)
+    return rows.iloc[0] if _has(rows, *metrics) else None
+
+
+def vd_limit_cycle(frame, low: float = 0.75, high: float = 1.33):
+    """Fig. 7: pid-impulse's mean peak to peak, in d1, within [low, high]."""
+    r = _one(frame, "pid-impulse", "limit_cycle_pp", "d1")
+    if r is None:
         return None
-    ratio = (rows["metric_limit_cycle_pp"] / rows["metric_d1"]).median()
-    return (f"mean peak to peak {_g(ratio)} d1 (turning points at the impulse periods' ends, last third)",
-            bool(0.75 <= ratio <= 1.33))
+    ratio = r["metric_limit_cycle_pp"] / r["metric_d1"]
+    return f"mean peak to peak {_g(ratio)} d1 (turning points at the impulse periods' ends, last third)", bool(low <= ratio <= high)
 
 
 def vd_increment(frame):
-    rows = _impulse(frame, "paper-step", None)
-    if not _has(rows, "d1", "d2", "dead_zone", "switching_bound"):
+    """Sec. 3.2: d2 - d1 < d1, and eq. 9's band [dead-zone bound, switching bound) not empty."""
+    r = _one(frame, None, "d1", "d2", "disable_bound", "switching_bound")
+    if r is None:
         return None
-    r = rows.iloc[0]
     d1, d2 = r["metric_d1"], r["metric_d2"]
-    return (f"d1 {_g(d1)}, d2 {_g(d2)}: d2 - d1 = {_g((d2 - d1) / d1)} d1; eq. 9 band [dead zone {_g(r['metric_dead_zone'])}, "
+    return (f"d1 {_g(d1)}, d2 {_g(d2)}: d2 - d1 = {_g((d2 - d1) / d1)} d1; eq. 9 band [{_g(r['metric_disable_bound'])}, "
             f"switching bound {_g(r['metric_switching_bound'])})",
-            bool(d2 - d1 < d1 and r["metric_dead_zone"] < r["metric_switching_bound"]))
+            bool(d2 - d1 < d1 and r["metric_disable_bound"] < r["metric_switching_bound"]))
 
 
 def vd_steady_state(frame):
-    rows = _impulse(frame, "paper-step", "limit-cycle-offset")
-    if not _has(rows, "final_error", "dead_zone"):
+    """Eq. 12: limit-cycle-offset's final |e| at most dead zone / 2, dead zone = (d2 - d1) / 2 (eq. 11)."""
+    r = _one(frame, "limit-cycle-offset", "final_error", "dead_zone")
+    if r is None:
         return None
-    ratio = (rows["metric_final_error"] / (0.5 * rows["metric_dead_zone"])).median()
-    return (f"final |e| {_g(rows['metric_final_error'].median())} = {_g(ratio)} x dead zone/2", bool(ratio <= 1.0))
+    ratio = r["metric_final_error"] / (0.5 * r["metric_dead_zone"])
+    return f"final |e| {_g(r['metric_final_error'])} = {_g(ratio)} x dead zone/2", bool(ratio <= 1.0)
 
 
-def vd_factor_4(frame):
-    """Judged over the Monte-Carlo draws: the offset's gain over pid-impulse, and over the
-    dead zone alone (so the dead zone is not credited with eq. 9's effect)."""
+def vd_factor_4(frame, low: float = 2.0, high: float = 8.0):
+    """Sec. 3.4 on the simulated step: pid-impulse's tail error over limit-cycle-offset's."""
+    r = _one(frame, "limit-cycle-offset", "improvement_vs_pid_impulse")
+    if r is None:
+        return None
+    ratio = r["metric_improvement_vs_pid_impulse"]
+    return f"tail error {_g(ratio)} times smaller than pid-impulse's", bool(low <= ratio <= high)
+
+
+def vd_factor_4_draws(frame, low: float = 2.0, high: float = 8.0):
     rows = _impulse(frame, f"*{DRAW}*", "limit-cycle-offset")
-    if not _has(rows, "improvement_vs_pid_impulse", "improvement_vs_dead_zone_only", "offset_pulses"):
+    if not _has(rows, "improvement_vs_pid_impulse"):
         return None
     ratio = rows["metric_improvement_vs_pid_impulse"]
-    over_dead_zone = rows["metric_improvement_vs_dead_zone_only"].median()
-    acted = float((rows["metric_offset_pulses"] > 0).mean())
-    return (f"over {len(rows)} draws: tail error {_g(ratio.median())} times smaller than pid-impulse's (10-90%: "
-            f"{_g(ratio.quantile(0.1))}-{_g(ratio.quantile(0.9))}), {_g(over_dead_zone)} times dead-zone-only's; "
-            f"eq. 9 widened a pulse in {100 * acted:.0f}% of the draws",
-            bool(2 <= ratio.median() <= 8 and acted >= 0.5 and over_dead_zone >= 1))
+    return (f"over {len(rows)} draws: median {_g(ratio.median())} (10-90%: {_g(ratio.quantile(0.1))}-"
+            f"{_g(ratio.quantile(0.9))})", bool(low <= ratio.median() <= high))
 
 
-def vd_reactivation(frame):
-    rows = _rows(frame, "impulse_scheduling", "*step*", backend="limit-cycle-offset", successful=False).query("verified")
-    if not _has(rows, "reactivations", "in_dead_zone"):
+def vd_factor_4_mechanism(frame, share: float = 2.0):
+    """Eq. 9's part of the gain: limit-cycle-offset against the same dead zone without eq. 9
+    (dead-zone-only) on the paper step, with at least one pulse widened."""
+    r = _one(frame, "limit-cycle-offset", "improvement_vs_dead_zone_only", "offset_pulses")
+    if r is None:
         return None
-    again = rows[(rows["metric_reactivations"] >= 1) & rows["metric_in_dead_zone"].astype(bool)]
-    return (f"{again['instance'].nunique()} of {rows['instance'].nunique()} step instances re-activate and end in the dead zone",
-            bool(len(again)))
+    ratio, widened = r["metric_improvement_vs_dead_zone_only"], int(r["metric_offset_pulses"])
+    return (f"tail error {_g(ratio)} times smaller than dead-zone-only's; eq. 9 widened {widened} pulses",
+            bool(ratio >= share and widened >= 1))
 
 
-def slow_pre_sliding_pole() -> str:
-    """The cause the suite measures for the limit cycle, eq. 12 and factor-4 misses (model only)."""
-    from ocsuite.problems.friction import impulse_scheduling as im
-    from ocsuite.problems.instances import bundled_file, load_instance_file
-
-    inst = next(i for i in load_instance_file(bundled_file("impulse_scheduling.toml")) if i.name == "paper-step")
-    design = im.design(tuple(sorted(inst.data["controller"].items())))
-    plant = inst.data["plant"]
-    first = design["usable"][0]
-    seen, peak = design["table_seen"][first] / design["d1"], design["table_peak"][first] / design["d1"]
-    period = design["period"] * design["sample"]
-    return (f"a likely cause, measured on the model: the pre-sliding pole sigma_1/sigma_0 = "
-            f"{plant['sigma_1'] / plant['sigma_0'] * 1e3:.1f} ms is slower than the {period * 1e3:g} ms impulse period; "
-            f"a d1 pulse ({design['min_width'] * design['sample'] * 1e3:g} ms) peaks at {peak:.2f} d1 and is still at "
-            f"{seen:.2f} d1 when the next pulse is decided, creeping back to d1 at rest, so the controller acts on "
-            f"displacements that are not yet those of the table the bounds of eqs. 10-12 are built from")
+def fig9_sequence(r, before: int = 2, after: int = 1) -> bool:
+    """Fig. 9: at least ``before`` shifts before the controller first switches off, a
+    re-activation, at least ``after`` shift after it, and the end off with |e| <= dead zone / 2."""
+    return bool(r["metric_shifts_before_disable"] >= before and r["metric_reactivations"] >= 1
+                and r["metric_shifts_after_reactivation"] >= after and not math.isnan(r["metric_steady_from_s"])
+                and r["metric_final_error"] <= 0.5 * r["metric_dead_zone"])
 
 
-def width_grid() -> str:
-    """Why d2 - d1 < d1 fails on a width grid (model only): eq. 8's quadratic growth."""
-    return ("a likely cause: a pulse's displacement grows at least as the square of its width (eq. 8), so "
-            "d2 - d1 < d1 needs d2's width below sqrt(2) times d1's; a finer width increment (or a smaller "
-            "|f_p|, which widens the smallest plastic pulse) meets it")
+FIG9 = ("shifts_before_disable", "reactivations", "shifts_after_reactivation", "steady_from_s", "final_error", "dead_zone")
+
+
+def _fig9_text(r) -> str:
+    def at(key):
+        value = r[f"metric_{key}"]
+        return "never" if math.isnan(value) else f"{value:g} s"
+
+    return (f"{int(r['metric_shifts_before_disable'])} shifts, off at {at('first_disable_s')}, re-activated at "
+            f"{at('first_reactivation_s')}, {int(r['metric_shifts_after_reactivation'])} shifts after, off for good from "
+            f"{at('steady_from_s')}; final |e| {_g(r['metric_final_error'] / (0.5 * r['metric_dead_zone']))} x dead zone/2")
+
+
+def vd_reactivation(frame, before: int = 2, after: int = 1):
+    r = _one(frame, "limit-cycle-offset", *FIG9[:3], "final_error", "dead_zone")
+    if r is None:
+        return None
+    return _fig9_text(r) + " (paper: 2 shifts, off at 0.1 s, on at 0.12 s, a third shift, steady at 0.2 s)", \
+        fig9_sequence(r, before, after)
+
+
+def vd_reactivation_steps(frame):
+    rows = _rows(frame, "impulse_scheduling", "*step*", backend="limit-cycle-offset", successful=False).query("verified")
+    rows = rows[rows["instance"].eq(STEP) | rows["instance"].str.startswith("step-")]  # the printed configuration's steps
+    if not _has(rows, *FIG9[:3], "final_error", "dead_zone"):
+        return None
+    ok = rows[[fig9_sequence(r) for _, r in rows.iterrows()]]
+    return (f"{ok['instance'].nunique()} of {rows['instance'].nunique()} step instances follow Fig. 9's sequence",
+            bool(len(ok) * 2 >= len(rows)))
+
+
+# -- sensitivity: one unprinted choice at a time, on the paper step -------------------------------
+CONFIGURATION_CHOICES: list[tuple[str, list[tuple[str, dict, bool]]]] = [
+    ("pulse height |f_p| (F_s = 2)", [(f"{h:g}", {"controller": {"pulse_height": h}}, h == 3.0) for h in (2.2, 2.5, 3.0, 4.0, 6.0)]),
+    ("pulse width gain k_pwm", [("Sec. 2.3's eq. 8 matching", {}, True), ("8000", {"controller": {"k_pwm": 8000.0}}, False),
+                                ("32000", {"controller": {"k_pwm": 32000.0}}, False)]),
+    ("PID gains (kp, ki, kd)", [("1000, 1000, 100", {}, True), ("1000, 0, 100 (no integral term)", {"controller": {"ki": 0.0}}, False),
+                                ("300, 300, 30", {"controller": {"kp": 300.0, "ki": 300.0, "kd": 30.0}}, False),
+                                ("3000, 3000, 300", {"controller": {"kp": 3000.0, "ki": 3000.0, "kd": 300.0}}, False)]),
+    ("when the displacement table is read", [(read, {"controller": {"displacement_read": read}}, read == "rest")
+                                             for read in ("rest", "period", "peak")]),
+    ("d1 rule: share of its peak a pulse keeps at rest", [(f"{f:g}", {"controller": {"plastic_fraction": f}}, f == 0.5)
+                                                          for f in (0.3, 0.5, 0.8, 0.9)]),
+    ("reading of the dead zone (eqs. 11-12)", [("band |e| <= dead zone / 2", {}, True),
+                                               ("full width |e| < dead zone", {"controller": {"dead_zone_reading": "full-width"}}, False)]),
+    ("switching bound (eq. 10: below d1 / 2)", [(f"{f:g} d1 / 2", {"controller": {"switching_bound_fraction": f}}, f == 0.95)
+                                               for f in (0.5, 0.95)]),
+    ("width grid (printed for the experiments, Sec. 2.3)", [
+        ("1 ms at 2 kHz", {}, True), ("0.5 ms at 2 kHz", {"controller": {"width_increment_s": 0.0005}}, False),
+        ("0.25 ms at 4 kHz", {"controller": {"width_increment_s": 0.00025, "sample_rate_hz": 4000.0}}, False)]),
+    ("simulated step (Sec. 3.4 prints none)", [(f"{s * 1e3:g} mrad", {"step": s}, s == 0.001) for s in (0.0003, 0.001, 0.002)]),
+    ("horizon", [("0.5 s", {}, True), ("1 s", {"horizon_s": 1.0}, False)]),
+    ("whole configuration", [("printed + documented choices", {}, True), ("suite-tuned (earlier defaults)", {"base": "suite-tuned-step"}, False),
+                             ("paper-implied fit", {"base": "paper-implied-step"}, False)]),
+]
+
+
+def _frame_of(change: dict):
+    from ocsuite.problems.friction.experiments import paper_step
+
+    return paper_step(tuple(sorted(change.get("controller", {}).items())), tuple(sorted(change.get("plant", {}).items())),
+                      change.get("step"), change.get("horizon_s"), change.get("base", "paper-step"))
+
+
+def configuration_sensitivity(check, readings: list[tuple[str, list[tuple[str, dict, bool]]]] = ()):
+    """A sensitivity hook: ``check`` under each alternative configuration (re-simulated on the
+    model) and under each alternative reading of the rule (keyword arguments of ``check``,
+    on the run's rows)."""
+    def hook(frame) -> list[Sensitivity]:
+        out = []
+        for choice, alternatives in readings:
+            for label, kwargs, default in alternatives:
+                out.append(_sensitivity(choice, label, check(frame, **kwargs), default, "not judged"))
+        for choice, alternatives in CONFIGURATION_CHOICES:
+            for label, change, default in alternatives:
+                rows = frame if default else _frame_of(change)
+                out.append(_sensitivity(choice, label, check(rows), default, "not judged" if len(rows) else
+                                        "fewer than two plastic widths"))
+        return out
+
+    return hook
+
+
+def _sensitivity(choice, label, result, default, why: str) -> Sensitivity:
+    if result is None:
+        return Sensitivity(choice, label, why, None, default)
+    return Sensitivity(choice, label, result[0], bool(result[1]), default)
+
+
+FACTOR_READINGS = [("reading of 'a factor of 4'", [("within [2, 8]", {}, True), ("within [3, 5.33]", {"low": 3.0, "high": 16 / 3}, False),
+                                                    ("at least 4", {"low": 4.0, "high": math.inf}, False)])]
+FIG7_READINGS = [("reading of 'equal to d1'", [("within [0.75, 1.33] d1", {}, True), ("within [0.9, 1.11] d1", {"low": 0.9, "high": 1 / 0.9}, False)])]
+FIG9_READINGS = [("shifts Fig. 9 describes", [("2 before, 1 after", {}, True), ("1 before, 0 after", {"before": 1, "after": 0}, False)])]
+MECHANISM_READINGS = [("share of the factor eq. 9 must give", [("2 (half of 4, log scale)", {}, True), ("1 (no worse)", {"share": 1.0}, False)])]
+
+
+# -- causes: an experiment removes the cause in a model variant ----------------------------------
+def _experiment(check, change: dict, label: str, measured: str) -> str:
+    result = check(_frame_of(change))
+    if result is None:
+        return f"{measured}; cause not established: the experiment ({label}) has no plastic pair of widths"
+    if result[1]:
+        return f"cause: {measured}; experiment: {label}, everything else equal, and the claim holds ({result[0]})"
+    return f"cause not established: {measured}; experiment: {label}, everything else equal, and the claim still fails ({result[0]})"
+
+
+def slow_pole_cause(check):
+    """The slow pre-sliding pole sigma_1 / sigma_0 against the impulse period: the
+    experiment scales sigma_1 down tenfold, so the pole (2.7 ms) is faster than the 10 ms
+    period, in the plant and in the controllers' design alike."""
+    def cause() -> str:
+        from ocsuite.problems.friction.experiments import bundled
+
+        plant = bundled().data["plant"]
+        pole = plant["sigma_1"] / plant["sigma_0"]
+        measured = (f"the pre-sliding pole sigma_1/sigma_0 = {pole * 1e3:.1f} ms is slower than the 10 ms impulse period "
+                    "(a pulse has not settled when the next is decided)")
+        return _experiment(check, {"plant": {"sigma_1": plant["sigma_1"] / 10}},
+                           f"sigma_1 / 10, the pole at {pole * 1e2:.2f} ms", measured)
+
+    return cause
+
+
+def width_grid_cause() -> str:
+    measured = ("a pulse's displacement grows about as the square of its width (eq. 8), so d2 - d1 < d1 needs d2's width "
+                "below sqrt(2) times d1's, which the printed 1 ms grid gives only from a 3 ms d1")
+    return _experiment(vd_increment, {"controller": {"width_increment_s": 0.0005}}, "a 0.5 ms width grid", measured)
 
 
 VD = "van Duin et al., modified impulse controller"
+ON_STEP = "on paper-step (the printed configuration, Sec. 2.3)"
 
 CLAIMS: list[Claim] = [
     Claim("vd-fig7-limit-cycle", f"{VD}, Sec. 3.1, Fig. 7",
           "PID + impulse limit-cycles with a mean peak-to-peak oscillation equal to d1", "d1",
-          "mean peak to peak within [0.75, 1.33] d1 on paper-step", vd_limit_cycle, cause=slow_pre_sliding_pole),
+          f"mean peak to peak within [0.75, 1.33] d1, {ON_STEP}", vd_limit_cycle, cause=slow_pole_cause(vd_limit_cycle),
+          sensitivity=configuration_sensitivity(vd_limit_cycle, FIG7_READINGS)),
     Claim("vd-sec32-increment", f"{VD}, Sec. 3.2, eqs. 10-11",
           "Successive pulse displacements differ by less than d1 (d2 - d1 < d1), so a switching bound between "
           "the dead zone and d1/2 exists", "d2 - d1 < d1",
-          "d2 - d1 < d1 and dead zone < switching bound (0.95 d1/2)", vd_increment, cause=width_grid),
+          f"d2 - d1 < d1 and eq. 9's band [dead-zone bound, switching bound) not empty, {ON_STEP}", vd_increment,
+          cause=width_grid_cause, sensitivity=configuration_sensitivity(vd_increment)),
     Claim("vd-eq12-steady-state", f"{VD}, Sec. 3.3, eq. 12",
           "With the limit-cycle offset the steady-state error is at most half the dead zone", "|e| <= dead zone/2",
-          "final |e| at most dead zone/2 on paper-step", vd_steady_state, cause=slow_pre_sliding_pole),
+          f"limit-cycle-offset's final |e| at most (d2 - d1) / 4, {ON_STEP}", vd_steady_state,
+          cause=slow_pole_cause(vd_steady_state), sensitivity=configuration_sensitivity(vd_steady_state)),
     Claim("vd-sec34-factor-4", f"{VD}, Sec. 3.4",
           "The limit-cycle offset improves accuracy by a factor of 4", "4",
-          "over the Monte-Carlo draws: median tail-error ratio to pid-impulse within [2, 8], eq. 9 acting in at "
-          "least half of them, and at least as accurate as dead-zone-only (median ratio >= 1)", vd_factor_4,
-          cause=slow_pre_sliding_pole),
+          f"pid-impulse's tail error (largest |e| over the last third) over limit-cycle-offset's within [2, 8], {ON_STEP}",
+          vd_factor_4, cause=slow_pole_cause(vd_factor_4), sensitivity=configuration_sensitivity(vd_factor_4, FACTOR_READINGS)),
+    Claim("vd-sec34-factor-4-draws", f"{VD}, Sec. 3.4 (suite extension)",
+          "The factor of 4 over perturbed plants and steps", "4",
+          "median over the Monte-Carlo draws (friction +/-10%, steps 0.5-2 mrad) within [2, 8]", vd_factor_4_draws,
+          scope="robustness"),
+    Claim("vd-sec34-factor-4-mechanism", f"{VD}, Sec. 3.2-3.4 (suite ablation)",
+          "The gain comes from eq. 9's shifts, not from the dead zone alone", "qualitative",
+          f"limit-cycle-offset's tail error at least 2 times (half the factor 4 on a log scale) smaller than dead-zone-only's, "
+          f"with a pulse widened by eq. 9, {ON_STEP}", vd_factor_4_mechanism, scope="mechanism",
+          sensitivity=configuration_sensitivity(vd_factor_4_mechanism, MECHANISM_READINGS)),
     Claim("vd-fig9-reactivation", f"{VD}, Sec. 3.4, Fig. 9",
-          "The friction's elasticity moves the mass out of the dead zone and the controller re-activates, then settles",
-          "qualitative", "some step instance re-activates and ends in the dead zone", vd_reactivation),
+          "Two shifts, the controller off; the friction's elasticity moves the mass out of the dead zone, the "
+          "controller re-activates and shifts a third time, then settles", "off 0.1 s, on 0.12 s, steady 0.2 s",
+          f"at least 2 eq. 9 shifts before the first switch-off, a re-activation, a shift after it, off at the end with "
+          f"|e| <= dead zone / 2, {ON_STEP}", vd_reactivation,
+          sensitivity=configuration_sensitivity(vd_reactivation, FIG9_READINGS)),
+    Claim("vd-fig9-reactivation-steps", f"{VD}, Sec. 3.4, Fig. 9 (suite extension)",
+          "Fig. 9's sequence on other steps", "qualitative",
+          "at least half of the step instances (unsmoothed) follow Fig. 9's sequence", vd_reactivation_steps, scope="robustness"),
 ]

@@ -9,8 +9,10 @@ re-simulates itself.
 - ``pid-impulse``: the pulse-width law of eqs. 6-7, width quantised to the grid and never
   below the smallest plastic width (so the loop limit-cycles about the set-point).
 - ``limit-cycle-offset``: eqs. 9-12: one increment wider when switching bound > |e| >=
-  dead zone, controller off (PID and pulse) inside the dead zone, on again when the error
-  leaves it.
+  the dead zone's bound, controller off (PID and pulse) inside the dead zone, on again
+  when the error leaves it. The dead zone is read as the band |e| <= dead zone / 2 by
+  default (eq. 12 and Sec. 3.4's "+/-1e-6"), or as |e| < dead zone
+  (``dead_zone_reading = "full-width"``).
 - ``optimal-schedule-highs`` / ``optimal-schedule-cbc``: every period a small integer
   program over the next ``planning_periods`` pulses (a width from the table or none,
   either sign) minimising the predicted |e - sum of displacements| plus a small charge
@@ -29,6 +31,7 @@ import itertools
 
 import numpy as np
 
+from ocsuite.problems.friction.impulse_scheduling import eq6_width
 from ocsuite.solvers.base import Backend, Profile, SolveResult
 
 CONTROLLERS = ("pid-impulse", "limit-cycle-offset", "dead-zone-only", "optimal-schedule-highs",
@@ -40,15 +43,10 @@ PULSE_CHARGE = 1e-3  # per pulse, as a fraction of d1: breaks ties towards fewer
 
 
 def _quantised_width(task, error: float) -> int:
-    """Eqs. 6-7: Delta = k_pwm |e| tau_s / |f_p| (tau_s when k_pwm |e| > |f_p|), in samples,
-    rounded to the width grid, clipped to [smallest plastic width, tau_s]."""
+    """Eqs. 6-7 on the task's width grid, never below the smallest plastic width."""
     c = task.controller
     increment = int(round(c["width_increment_s"] * c["sample_rate_hz"]))
-    if c["k_pwm"] * abs(error) > c["pulse_height"]:
-        return task.period_samples
-    width = c["k_pwm"] * abs(error) * task.period_samples / c["pulse_height"]
-    width = int(round(width / increment)) * increment
-    return int(min(max(width, task.min_width), task.period_samples))
+    return eq6_width(error, task.k_pwm, c["pulse_height"], task.period_samples, increment, task.min_width)
 
 
 class _Loop:
@@ -77,11 +75,15 @@ def pid_impulse_rule(task, error, state):
 
 
 def limit_cycle_offset_rule(task, error, state):
-    if abs(error) < task.dead_zone:
-        return 0, 0, False  # eq. 11: disabled inside the dead zone
+    """Eqs. 9-12. "Disables itself when within a new specified error dead-zone" (Sec. 3.3):
+    off while |e| < ``task.disable_bound`` (the band |e| <= dead zone / 2 of eq. 12 by
+    default, or |e| < dead zone under the full-width reading); one increment wider while
+    switching bound > |e| >= that bound (eq. 9)."""
+    if abs(error) < task.disable_bound:
+        return 0, 0, False
     width = _quantised_width(task, error)
     increment = int(round(task.controller["width_increment_s"] * task.controller["sample_rate_hz"]))
-    if task.switching_bound > abs(error) >= task.dead_zone:  # eq. 9
+    if task.switching_bound > abs(error) >= task.disable_bound:  # eq. 9
         width = min(width + increment, task.period_samples)
     return width, int(np.sign(error)), True
 
@@ -90,7 +92,7 @@ def dead_zone_only_rule(task, error, state):
     """The ablation of the limit-cycle offset: the dead zone of eq. 11 without eq. 9's
     widening (eqs. 6-7 outside the dead zone, off inside it). Against limit-cycle-offset it
     isolates what the widened pulses contribute."""
-    if abs(error) < task.dead_zone:
+    if abs(error) < task.disable_bound:
         return 0, 0, False
     return _quantised_width(task, error), int(np.sign(error)), True
 

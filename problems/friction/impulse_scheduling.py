@@ -43,7 +43,7 @@ from ocsuite.problems.instances import Instance, check_count, file_schema, key_p
 
 NAME = "impulse_scheduling"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
-FORMULATION_VERSION = 3
+FORMULATION_VERSION = 4
 MOTION_KIND = "point-to-point"
 DRAW = "/draw="  # a Monte-Carlo draw's instance name: <family>/draw=<k>
 
@@ -58,13 +58,23 @@ _positive = {"type": "number", "exclusiveMinimum": 0}
 _number = {"type": "number"}
 PLANT_SCHEMA = {"type": "object", "additionalProperties": False,
                 "properties": {k: _number for k in ("F_s", "F_C", "sigma_0", "sigma_1", "F_v", "v_s", "v_d", "mass")}}
+CONTROLLER_REQUIRED = ("sample_rate_hz", "impulse_period_s", "width_increment_s", "pulse_height", "k_pwm", "kp", "ki", "kd")
+# an instance's controller (and plant) table is merged key by key over [defaults]' (see expand)
 CONTROLLER_SCHEMA = {
     "type": "object", "additionalProperties": False,
-    "required": ["sample_rate_hz", "impulse_period_s", "width_increment_s", "pulse_height", "k_pwm", "kp", "ki", "kd"],
     "properties": {"sample_rate_hz": _positive, "impulse_period_s": _positive, "width_increment_s": _number,
-                   "pulse_height": _number, "k_pwm": _positive, "kp": _number, "ki": _number, "kd": _number,
-                   "planning_periods": {"type": "integer", "minimum": 1, "maximum": 4}},
+                   "pulse_height": _number,
+                   "k_pwm": {"anyOf": [_positive, {"const": "eq8"}]},
+                   "kp": _number, "ki": _number, "kd": _number,
+                   "planning_periods": {"type": "integer", "minimum": 1, "maximum": 4},
+                   "displacement_read": {"enum": ["rest", "period", "peak"]},
+                   "plastic_fraction": {"type": "number", "exclusiveMinimum": 0, "exclusiveMaximum": 1},
+                   "switching_bound_fraction": {"type": "number", "exclusiveMinimum": 0, "exclusiveMaximum": 1},
+                   "dead_zone_reading": {"enum": ["band", "full-width"]}},
 }
+# the choices the paper leaves open, where an instance file does not set them (see configuration.toml)
+CHOICES = {"displacement_read": "rest", "plastic_fraction": 0.5, "switching_bound_fraction": 0.95,
+           "dead_zone_reading": "band", "planning_periods": 2}
 INSTANCE_PROPERTIES = {
     "name": {"type": "string", "minLength": 1},
     "description": {"type": "string"},
@@ -96,13 +106,18 @@ def _whole_multiple(value: float, unit: float) -> bool:
 
 def expand(doc: dict, source: str) -> list[Instance]:
     out: list[Instance] = []
+    defaults = doc.get("defaults", {})
     for where, raw, inst in merged_instances(doc, source, ("plant", "controller", "horizon_s")):
+        merged_plant = {**defaults.get("plant", {}), **raw.get("plant", {})}
         try:
-            plant = friction.LuGreParams(**{k: float(v) for k, v in inst["plant"].items()})
+            plant = friction.LuGreParams(**{k: float(v) for k, v in merged_plant.items()})
         except ValueError as err:
             name, message = str(err).split(": ", 1)
             raise _fail(source, where + ["plant", name], message) from None
-        c = inst["controller"]
+        c = {**CHOICES, **defaults.get("controller", {}), **raw.get("controller", {})}
+        for key in CONTROLLER_REQUIRED:
+            if key not in c:
+                raise _fail(source, where + ["controller", key], "required key is missing (not in the instance nor in [defaults])")
         sample = 1.0 / c["sample_rate_hz"]
         if not c["width_increment_s"] > 0:
             raise _fail(source, where + ["controller", "width_increment_s"], f"expected a positive width increment, got {c['width_increment_s']}")
@@ -115,7 +130,8 @@ def expand(doc: dict, source: str) -> list[Instance]:
             raise _fail(source, where + ["controller", "pulse_height"], f"expected a pulse height above the static friction F_s = {plant.F_s}, got {c['pulse_height']}")
         if not _whole_multiple(inst["horizon_s"], c["impulse_period_s"]):
             raise _fail(source, where + ["horizon_s"], "expected a whole number of impulse periods")
-        base = {"plant": {k: getattr(plant, k) for k in PLANT_KEYS + ("mass",)}, "controller": dict(c),
+        nominal = {k: getattr(plant, k) for k in PLANT_KEYS + ("mass",)}
+        base = {"plant": nominal, "nominal_plant": nominal, "controller": dict(c),
                 "horizon_s": float(inst["horizon_s"]), "reference_limits": inst.get("reference_limits"),
                 "description": inst.get("description", "")}
         if "monte_carlo" in inst:
@@ -140,22 +156,68 @@ def expand(doc: dict, source: str) -> list[Instance]:
 
 
 # -- the control task -----------------------------------------------------------------------------
-@functools.lru_cache(maxsize=16)
-@cached  # 40 pulse simulations, the same for every report of the bundled controller
+def eq6_width(error: float, k_pwm: float, pulse_height: float, period: int, increment: int, min_width: int) -> int:
+    """Eqs. 6-7: Delta = k_pwm |e| tau_s / |f_p| (tau_s when k_pwm |e| > |f_p|), in samples,
+    rounded to the width grid (``increment`` samples), clipped to [``min_width``, tau_s]."""
+    if k_pwm * abs(error) > pulse_height:
+        return period
+    width = int(round(k_pwm * abs(error) * period / pulse_height / increment)) * increment
+    return int(min(max(width, min_width), period))
+
+
+def matched_k_pwm(widths: np.ndarray, table: np.ndarray, usable: np.ndarray, controller: dict,
+                  params: friction.LuGreParams) -> float:
+    """Sec. 2.3's procedure for the pulse width gain: "experimentally determined by matching
+    the mechanism's observed displacement d to the calculated pulse width t_p using the
+    equation of motion (eq. 8) ... iteratively adjusted until the net displacement for each
+    incremental pulse width is as small as practical".
+
+    The observed displacements are the displacement table (the model stands in for the
+    mechanism). Eq. 8, d = f_p (f_p - f_C) t_p^2 / (2 m f_C), gives the width t_p that should
+    move the mass by d1; eq. 6 with Delta = t_p at e = d1 gives the starting gain. The gain is
+    then adjusted over quarter-octave steps (1/16 to 16 times the start) to make the
+    worst relative error left by one pulse, over errors equal to each plastic width's
+    observed displacement, as small as possible; of equal gains the one nearest the
+    eq. 8 start is kept. ``widths`` in samples, ``table`` the observed displacements."""
+    c = controller
+    height, period_s = c["pulse_height"], c["impulse_period_s"]
+    sample = 1.0 / c["sample_rate_hz"]
+    increment = int(round(c["width_increment_s"] / sample))
+    period = int(round(period_s / sample))
+    d1 = float(table[usable[0]])
+    t_eq8 = math.sqrt(2.0 * params.mass * params.F_C * d1 / (height * (height - params.F_C)))
+    start = t_eq8 * height / (d1 * period_s)
+    index = {int(w): k for k, w in enumerate(widths)}
+
+    def left(gain: float) -> float:
+        worst = 0.0
+        for i in usable:
+            e = float(table[i])
+            w = eq6_width(e, gain, height, period, increment, int(widths[usable[0]]))
+            worst = max(worst, abs(e - float(table[index[w]])) / e)
+        return worst
+
+    candidates = start * 2.0 ** (np.arange(-16, 17) / 4.0)
+    return float(min(candidates, key=lambda g: (round(left(g), 9), abs(math.log(g / start)))))
+
+
+@functools.lru_cache(maxsize=64)
+@cached  # the pulse simulations of one table, the same for every report of the bundled controller
 def design(controller_items: tuple, nominal: tuple = ()) -> dict:
     """The displacement table (Fig. 6) and the derived d1, d2, switching bound and dead zone
-    for the nominal plant (what the controllers know).
+    for the nominal plant (what the controllers know), and the pulse width gain.
 
-    Each width's pulse is measured both ways (:func:`problems.friction.lugre.pulse_response`):
-    at rest (``table``) and one impulse period after it started (``table_seen``), where the
-    closed loop decides the next pulse. The controllers use the at-rest table: eqs. 10-12
-    bound the error where the mass comes to rest once the controller is off, and Fig. 6 is
-    the net displacement of a pulse; the one-period table shows how far the loop's view is
-    from it (the slow pre-sliding pole, see :mod:`problems.friction.lugre`). d1 is the
-    smallest width whose movement is non-elastic (Sec. 3.1; :attr:`PulseResponse.plastic`),
-    d2 the next; the switching bound is 0.95 d1 / 2 (eq. 10: below d1 / 2) and the dead zone
-    (d2 - d1) / 2 (eq. 11)."""
-    c = dict(controller_items)
+    Each width's pulse is measured from rest (:func:`problems.friction.lugre.pulse_response`):
+    its peak, one impulse period after it started (where the closed loop decides the next
+    pulse) and at rest. Which of the three the table holds is ``displacement_read``: the
+    paper does not say when Fig. 6's displacements are read; the bundled choice is at rest
+    (Fig. 6 plots "displacements as a function of pulse width", a pulse's net movement).
+    d1 is the smallest width whose movement is non-elastic (Sec. 3.1): it keeps more than
+    ``plastic_fraction`` of its peak at rest (:attr:`PulseResponse.plastic` at 0.5); d2 the
+    next. The switching bound is ``switching_bound_fraction`` d1 / 2 (eq. 10: below d1 / 2),
+    the dead zone (d2 - d1) / 2 (eq. 11). ``k_pwm = "eq8"`` is Sec. 2.3's procedure
+    (:func:`matched_k_pwm`)."""
+    c = {**CHOICES, **dict(controller_items)}
     params = friction.LuGreParams(**dict(nominal)) if nominal else friction.LuGreParams.from_paper()
     sample = 1.0 / c["sample_rate_hz"]
     increment = int(round(c["width_increment_s"] / sample))
@@ -163,15 +225,23 @@ def design(controller_items: tuple, nominal: tuple = ()) -> dict:
     widths = np.arange(increment, period + 1, increment)  # in samples
     responses = [friction.pulse_response(w * sample, c["pulse_height"], c["impulse_period_s"], params, sample_period=sample)
                  for w in widths]
-    table = np.array([r.rest for r in responses])
-    usable = friction.usable_widths(responses)
+    rest = np.array([r.rest for r in responses])
+    seen = np.array([r.seen for r in responses])
+    peak = np.array([r.peak for r in responses])
+    table = {"rest": rest, "period": seen, "peak": peak}[c["displacement_read"]]
+    usable = np.flatnonzero([abs(r.rest) > c["plastic_fraction"] * abs(r.peak) for r in responses])
     if len(usable) < 2:
         raise ValueError("controller: fewer than two pulse widths give plastic motion; raise pulse_height or the impulse period")
     d1, d2 = float(table[usable[0]]), float(table[usable[1]])
+    k_pwm = matched_k_pwm(widths, table, usable, c, params) if c["k_pwm"] == "eq8" else float(c["k_pwm"])
+    dead_zone = (d2 - d1) / 2.0
     return {"sample": sample, "increment": increment, "period": period, "widths": widths, "table": table,
-            "table_seen": np.array([r.seen for r in responses]), "table_peak": np.array([r.peak for r in responses]),
-            "usable": usable, "d1": d1, "d2": d2, "min_width": int(widths[usable[0]]),
-            "switching_bound": 0.95 * d1 / 2.0, "dead_zone": (d2 - d1) / 2.0, "elastic_limit": params.elastic_limit}
+            "table_rest": rest, "table_seen": seen, "table_peak": peak, "usable": usable, "d1": d1, "d2": d2,
+            "min_width": int(widths[usable[0]]), "k_pwm": k_pwm,
+            "switching_bound": c["switching_bound_fraction"] * d1 / 2.0, "dead_zone": dead_zone,
+            # where the controller switches off: inside the band |e| <= dead zone / 2, or below the dead zone
+            "disable_bound": dead_zone / 2.0 if c["dead_zone_reading"] == "band" else dead_zone,
+            "elastic_limit": params.elastic_limit}
 
 
 @dataclass
@@ -193,6 +263,8 @@ class ControlTask:
     min_width: int
     switching_bound: float
     dead_zone: float
+    disable_bound: float         # |e| below which the dead zone switches the controller off
+    k_pwm: float                 # eq. 6's gain (Sec. 2.3's procedure where the file says "eq8")
     period_samples: int
     sample_period: float
     elastic_limit: float
@@ -247,7 +319,10 @@ def objective_sense(instance: Instance) -> str:
 
 
 def _design(instance: Instance) -> dict:
-    return design(tuple(sorted(instance.data["controller"].items())))
+    nominal = instance.data.get("nominal_plant")
+    known = () if nominal is None or friction.LuGreParams(**nominal) == friction.LuGreParams.from_paper() \
+        else tuple(sorted(nominal.items()))
+    return design(tuple(sorted(instance.data["controller"].items())), known)
 
 
 def _plant(instance: Instance) -> friction.LuGreParams:
@@ -258,10 +333,11 @@ def build(instance: Instance, formulation: str) -> ControlTask:
     d = _design(instance)
     return ControlTask(
         key=formulation_key(instance, formulation), plant=_plant(instance).as_array(),
-        controller=dict(instance.data["controller"]),
+        controller={**CHOICES, **instance.data["controller"], "k_pwm": d["k_pwm"]},
         periods=int(round(instance.data["horizon_s"] / instance.data["controller"]["impulse_period_s"])),
         widths=d["widths"], table=d["table"], usable=d["usable"], d1=d["d1"], d2=d["d2"], min_width=d["min_width"],
-        switching_bound=d["switching_bound"], dead_zone=d["dead_zone"], period_samples=d["period"],
+        switching_bound=d["switching_bound"], dead_zone=d["dead_zone"], disable_bound=d["disable_bound"],
+        k_pwm=d["k_pwm"], period_samples=d["period"],
         sample_period=d["sample"], elastic_limit=d["elastic_limit"])
 
 
@@ -335,7 +411,7 @@ def verify(instance: Instance, formulation: str, x: np.ndarray, given: ControlDa
     final = float(abs(error[-1]))
     tail = positions[int(len(positions) * 2 / 3):]
     tail_error = float(np.max(np.abs(error[int(len(error) * 2 / 3):])))
-    outside = np.flatnonzero(np.abs(error) >= task.dead_zone)
+    outside = np.flatnonzero(np.abs(error) >= task.disable_bound)
     settle = float(t[outside[-1]]) if len(outside) and outside[-1] < len(t) - 1 else (0.0 if not len(outside) else math.nan)
     enabled = decisions[:, 2] > 0
     pulses = decisions[:, 0] * (decisions[:, 1] != 0) * enabled
@@ -345,8 +421,15 @@ def verify(instance: Instance, formulation: str, x: np.ndarray, given: ControlDa
     seen = np.abs(reference[np.minimum(starts, len(reference) - 1)]
                   - np.concatenate([[0.0], positions[starts[1:] - 1]]))
     period_ends = positions[task.period_samples - 1::task.period_samples]
-    in_band = (seen >= task.dead_zone) & (seen < task.switching_bound)  # where eq. 9 widens a pulse
-    inside = seen < task.dead_zone
+    in_band = (seen >= task.disable_bound) & (seen < task.switching_bound)  # where eq. 9 widens a pulse
+    inside = seen < task.disable_bound
+    shifted = (pulses > 0) & in_band
+    off = np.flatnonzero(~enabled)
+    first_off = int(off[0]) if len(off) else len(enabled)
+    back_on = np.flatnonzero(enabled[first_off:])
+    again = first_off + int(back_on[0]) if len(back_on) else len(enabled)
+    on = np.flatnonzero(enabled)
+    period_s = task.period_samples * task.sample_period
     metrics = {
         "final_error": final,
         "tail_error": tail_error,
@@ -354,16 +437,25 @@ def verify(instance: Instance, formulation: str, x: np.ndarray, given: ControlDa
         "limit_cycle_pp": mean_peak_to_peak(period_ends[len(period_ends) * 2 // 3:], 0.05 * task.d1),
         "limit_cycle_range": float(tail.max() - tail.min()),
         "settle_time_s": settle,
-        "in_dead_zone": bool(final <= task.dead_zone),
+        "in_dead_zone": bool(final < task.disable_bound),
         "pulses": int(np.count_nonzero(pulses)),
         # pulses decided with |e| between the dead zone and the switching bound: for
         # limit-cycle-offset exactly the pulses eq. 9 widened, for the other laws the ones it would
-        "offset_pulses": int(np.count_nonzero((pulses > 0) & in_band)),
+        "offset_pulses": int(np.count_nonzero(shifted)),
+        # Fig. 9: the shifts before the controller first switches off, and after it is re-activated
+        "shifts_before_disable": int(np.count_nonzero(shifted[:first_off])),
+        "shifts_after_reactivation": int(np.count_nonzero(shifted[again:])),
+        "first_disable_s": first_off * period_s if first_off < len(enabled) else math.nan,
+        "first_reactivation_s": again * period_s if again < len(enabled) else math.nan,
+        # where the controller switches off for the rest of the horizon (Fig. 9's "steady state")
+        "steady_from_s": (int(on[-1]) + 1) * period_s if len(on) and on[-1] < len(enabled) - 1 else
+        (0.0 if not len(on) else math.nan),
         "dead_zone_entries": int(np.count_nonzero(inside[1:] & ~inside[:-1])),
         "reactivations": int(np.count_nonzero(enabled[1:] & ~enabled[:-1])),
         "control_effort": float(np.sum(np.abs(inputs)) * task.sample_period),
         "overshoot_pct": float(max(0.0, np.max((positions - step) * np.sign(step))) / abs(step) * 100.0),
         "d1": task.d1, "d2": task.d2, "dead_zone": task.dead_zone, "switching_bound": task.switching_bound,
+        "disable_bound": task.disable_bound, "k_pwm": task.k_pwm,
         "final_error_over_d1": final / task.d1,
         "step": step,
     }
