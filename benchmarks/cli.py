@@ -415,11 +415,13 @@ def cmd_report(args: argparse.Namespace) -> int:
     frame, info = load_results(args.run_dir)
     successful = int(frame["success"].sum())
     share = f" ({100 * successful / len(frame):.1f}%)" if len(frame) else ""
-    claims = pd.read_csv(path.parent / "tables" / "claims.csv", keep_default_na=False)["reproduced"].value_counts()
+    from ocsuite.benchmarks.claims import scope_summary
+
+    claims = pd.read_csv(path.parent / "tables" / "claims.csv", keep_default_na=False)
     tables = path.parent / "tables"
     print(f"run {info.get('run_id', '?')} (suite {info.get('suite', '?')}): {_count(len(frame), 'row')}, "
           f"{successful} successful{share}")
-    print("claims reproduced: " + ", ".join(f"{int(claims.get(verdict, 0))} {verdict}" for verdict in ("yes", "no", "not run")))
+    print(scope_summary(claims))
     print(f"report: {path}, {path.with_suffix('.html')}")
     print(f"tables: {tables}{os.sep} ({_count(len(list(tables.glob('*.csv'))), 'CSV file')})")
     return 0

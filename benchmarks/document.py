@@ -189,7 +189,8 @@ def _dashboard(data: dict) -> str:
         plots += ('<div class="convergence-choice" id="convergence-choice"><label>convergence of '
                   '<select id="select-convergence"></select></label></div>'
                   + "".join(f'<div><div class="plot" id="plot-convergence-{axis}"></div></div>' for axis in ("iteration", "time")))
-    return (f'<div id="controls">{selects}</div>\n<h2 id="dashboard">Dashboard</h2>\n<div class="plots">{plots}</div>\n'
+    claims = f'<p id="claims-summary">{html.escape(data["claims"])}</p>\n' if data.get("claims") else ""
+    return (f'<div id="controls">{selects}</div>\n<h2 id="dashboard">Dashboard</h2>\n{claims}<div class="plots">{plots}</div>\n'
             f'<script type="application/json" id="ocsuite-data">{script_json(data)}</script>\n'
             f"<script>{plotly_js()}</script>\n")
 

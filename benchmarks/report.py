@@ -28,6 +28,7 @@ from tqdm import tqdm
 
 from ocsuite.benchmarks import document
 from ocsuite.benchmarks.aggregates import aggregate_table, performance_profiles
+from ocsuite.benchmarks.claims import scope_summary
 from ocsuite.benchmarks.dashboard import dashboard_data
 from ocsuite.benchmarks.document import Figure, Heading, Table, Text
 from ocsuite.benchmarks.document import fmt as _fmt
@@ -129,7 +130,8 @@ def compare_blocks(base_dir: Path, run_dir: Path) -> list:
 
 def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFrame | None,
               trends: dict, base_dir: Path | None, run_dir: Path) -> list:
-    from ocsuite.benchmarks.claims import claims_table
+    from ocsuite.benchmarks.claims import claims_tables, scope_summary
+    from ocsuite.problems.configuration import configuration_rows
 
     blocks = [Heading(1, f"Run {info.get('run_id', '?')}: suite {info.get('suite', '?')}"),
               Text(f"{len(frame)} rows; commit {info.get('git_commit') or 'unknown'}"
@@ -146,10 +148,32 @@ def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFr
             blocks += get_problem(problem).report_blocks(group)
         if figures.get(problem):
             blocks += [Heading(3, "Figures"), *(Figure(title, path) for title, path in figures[problem])]
+    claims, sensitivity = claims_tables(frame)
+    configuration = configuration_rows()
     blocks += [Heading(2, "Claims of the papers"),
                Text("Each claim the suite checks: the paper's value, the suite's value from this run's rows, and "
-                    "whether it is reproduced ('not run' where this run has no rows for it)."),
-               claims_table(frame),
+                    "whether it is reproduced ('not run' where this run has no rows for it). Its scope says what it "
+                    "asks: 'paper', the paper's sentence on the paper's case; 'robustness', the same claim over perturbed "
+                    "draws, other steps or points; 'mechanism', an ablation of the stated cause. Robustness and "
+                    "mechanism rows are the suite's extensions: their 'no' is not the paper failing. A note beside a "
+                    "'no' says 'cause' only where an experiment removed the cause in a model variant and the claim then "
+                    "held."),
+               Text(scope_summary(claims.frame)),
+               claims,
+               Heading(3, "Sensitivity of the verdicts"),
+               Text("For each claim, the choices its verdict depends on that the paper does not print, each alternative "
+                    "tried one at a time (the others at the suite's default), and the verdict under it: re-judged on "
+                    "this run's rows for a reading of the rule, re-simulated on the model for a configuration. A claim "
+                    "whose verdict no alternative flips is robust; otherwise it hinges on the choices named in the "
+                    "claims table."),
+               sensitivity,
+               Heading(3, "Printed configuration"),
+               Text("Every value of the papers' configurations that the bundled instance files use: printed by the "
+                    "paper (with where and the sentence), or a documented choice (with its reason and the sentence it "
+                    "serves). The values are read from the instance files (configuration.toml of each paper package)."),
+               document.table("configuration", ["paper", "file", "key", "value", "source", "where", "paper's sentence", "reason"],
+                              [[e.paper, e.file, e.key, _value(e.value), e.source, e.where, e.quote, e.reason]
+                               for e in configuration]),
                Heading(2, "Known limitations"),
                Text("Every backend and settings profile below 100% success, with the cause of its failed rows: "
                     "solver (a limit or defect of the solver), formulation (a formulation the solver cannot "
@@ -162,6 +186,12 @@ def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFr
         blocks += compare_blocks(base_dir, run_dir)
     blocks += [Heading(2, "Environment"), environment_table(info)]
     return blocks
+
+
+def _value(value) -> str:
+    if isinstance(value, dict):
+        return ", ".join(f"{k} = {_value(v)}" for k, v in value.items())
+    return str(value)
 
 
 def _profile_figure(profile: pd.DataFrame, problem: str, out_dir: Path) -> list:
@@ -255,7 +285,10 @@ def write_report(run_dir: Path, out: Path | None = None, base: Path | None = Non
         harness = {png for name, found in drawn.items() if not name.endswith("/figures") for _, png in found}
         page = [b for b in blocks if not (isinstance(b, Figure) and b.path in harness)]
         title = f"ocsuite: run {info.get('run_id', '?')}, suite {info.get('suite', '?')}"
-        (out_dir / "report.html").write_text(document.to_html(page, title, dashboard_data(frame, profiles, history, Path(run_dir))))
+        data = dashboard_data(frame, profiles, history, Path(run_dir))
+        claims = next(b for b in blocks if isinstance(b, document.Table) and b.name == "claims")
+        data["claims"] = scope_summary(claims.frame)
+        (out_dir / "report.html").write_text(document.to_html(page, title, data))
         progress.update()
     cache.prune()
     return path

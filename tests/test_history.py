@@ -43,8 +43,13 @@ def test_complete_runs_append_and_the_report_draws_the_trend(tmp_path):
     # the command prints a summary, not the Markdown
     summary = proc.stdout.splitlines()
     assert len(summary) == 4 and summary[0].endswith("(suite tiny): 2 rows, 2 successful (100.0%)")
-    verdicts = pd.read_csv(tmp_path / "report" / "tables" / "claims.csv", keep_default_na=False)["reproduced"].value_counts()
-    assert summary[1] == f"claims reproduced: {verdicts.get('yes', 0)} yes, {verdicts.get('no', 0)} no, {verdicts['not run']} not run"
+    claims = pd.read_csv(tmp_path / "report" / "tables" / "claims.csv", keep_default_na=False)
+    paper = claims[claims["scope"] == "paper"]["reproduced"].value_counts()
+    extensions = claims[claims["scope"] != "paper"]["reproduced"].value_counts()
+    # the paper's claims and the suite's extensions are counted apart
+    assert summary[1].startswith(f"paper claims: {paper.get('yes', 0)} yes, {paper.get('no', 0)} no, {paper['not run']} not run; "
+                                 "suite extensions (robustness ")
+    assert summary[1].endswith(f"): {extensions.get('yes', 0)} yes, {extensions.get('no', 0)} no, {extensions['not run']} not run")
     assert summary[2] == f"report: {tmp_path / 'report' / 'report.md'}, {tmp_path / 'report' / 'report.html'}"
     assert summary[3].startswith(f"tables: {tmp_path / 'report' / 'tables'}/ (") and "## " not in proc.stdout
     assert (tmp_path / "report" / "inverse_accommodation_trend.png").stat().st_size > 1000

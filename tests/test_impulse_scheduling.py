@@ -167,8 +167,10 @@ def test_offset_pulses_count_what_eq9_widened(tasks):
     its rule), and dead-zone-only differs from it exactly where eq. 9 acted."""
     from ocsuite.problems.friction import controllers
 
-    for name in ("suite-tuned-step", "paper-step", "step-0.0003", "monte-carlo-small/draw=0003"):
-        inst = tasks[name]
+    from ocsuite.problems.friction.experiments import variant
+
+    fine = variant(tasks["paper-step"], controller={"width_increment_s": 0.00025, "sample_rate_hz": 4000.0})
+    for inst in (fine, tasks["paper-step"], tasks["step-0.0003"], tasks["monte-carlo-small/draw=0003"]):
         task, data = im.build(inst, "closed-loop"), im.data(inst, "closed-loop")
         widened = []
 
@@ -183,8 +185,7 @@ def test_offset_pulses_count_what_eq9_widened(tasks):
         _, ablation = run(inst, "dead-zone-only")
         same = np.array_equal(offset.x, run(inst, "dead-zone-only")[0].x)
         assert same == (sum(widened) == 0) and ablation.verified
-    # on the suite-tuned grid (0.25 ms) eq. 9's band is not empty and it widens pulses; on the
-    # printed 1 ms grid d2 - d1 > d1 and the band is empty
-    tuned = tasks["suite-tuned-step"]
-    assert im.verify(tuned, "closed-loop", run(tuned, "limit-cycle-offset")[0].x,
-                     im.data(tuned, "closed-loop")).metrics["offset_pulses"] >= 1
+    # on a 0.25 ms grid eq. 9's band is not empty and it widens pulses; on the printed 1 ms
+    # grid d2 - d1 > d1 and the band is empty
+    assert im.verify(fine, "closed-loop", run(fine, "limit-cycle-offset")[0].x,
+                     im.data(fine, "closed-loop")).metrics["offset_pulses"] >= 1
