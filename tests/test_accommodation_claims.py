@@ -450,4 +450,5 @@ def test_the_sensitivity_table_carries_the_alternatives():
     rows = table.frame[table.frame["claim"] == "gp-eq20-implementable"]
     assert set(rows["scope"]) == {"paper"} and (rows["suite default"] == "yes").sum() == 3
     summary = claims.frame.set_index("claim").loc["gp-eq20-implementable", "sensitivity"]
-    assert summary.startswith("hinges on window around the printed damper 0.06 (+/-0.001")
+    assert summary.startswith("hinges on") and "window around the printed damper 0.06" in summary and "+/-0.001" in summary
+    assert "relative error" not in summary and "which answers" not in summary  # 6.5e-16: no other choice flips it

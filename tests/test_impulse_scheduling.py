@@ -4,6 +4,7 @@ import dataclasses
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from ocsuite import solvers
@@ -189,3 +190,84 @@ def test_offset_pulses_count_what_eq9_widened(tasks):
     # grid d2 - d1 > d1 and the band is empty
     assert im.verify(fine, "closed-loop", run(fine, "limit-cycle-offset")[0].x,
                      im.data(fine, "closed-loop")).metrics["offset_pulses"] >= 1
+
+
+@pytest.mark.parametrize("reading, factor", [("band", 0.5), ("full-width", 1.0)])
+def test_the_controller_switches_off_where_its_reading_of_the_dead_zone_says(tasks, reading, factor):
+    """Sec. 3.3's "disables itself when within ... 'dead-zone'": off exactly while the error it
+    sees is below dead zone / 2 (the band of eq. 12, the default) or below the dead zone
+    (the full-width reading); the verification's ``in_dead_zone`` uses the same bound."""
+    from ocsuite.problems.friction.experiments import variant
+
+    inst = variant(tasks["paper-step"], controller={"dead_zone_reading": reading})
+    task = im.build(inst, "closed-loop")
+    assert task.disable_bound == pytest.approx(factor * task.dead_zone)
+    data = im.data(inst, "closed-loop")
+    task.reset(data.reference)
+    seen, enabled = [], []
+    for _ in range(task.periods):
+        error = task.error()
+        width, sign, on = controllers_rule("limit-cycle-offset")(task, error, {})
+        task.apply(width, sign, on)
+        seen.append(abs(error))
+        enabled.append(on)
+    seen, enabled = np.array(seen), np.array(enabled)
+    assert (~enabled).any() and np.all((seen < task.disable_bound) == ~enabled)
+    result, check = run(inst, "limit-cycle-offset")
+    assert check.metrics["in_dead_zone"] == (check.metrics["final_error"] < task.disable_bound)
+    assert check.metrics["disable_bound"] == task.disable_bound
+
+
+def controllers_rule(name):
+    from ocsuite.problems.friction import controllers
+
+    return {b.name: b for b in controllers.BACKENDS}[name].rule
+
+
+def test_k_pwm_by_the_eq8_procedure_leaves_the_smallest_worst_error():
+    """Sec. 2.3: the gain starts from eq. 8 and is adjusted until one pulse, for an error equal
+    to each plastic width's displacement, leaves as little as practical."""
+    c = {**im.CHOICES, "sample_rate_hz": 2000.0, "impulse_period_s": 0.01, "width_increment_s": 0.001,
+         "pulse_height": 3.0, "k_pwm": "eq8", "kp": 1000.0, "ki": 1000.0, "kd": 100.0}
+    d = im.design(tuple(sorted(c.items())))
+    p = friction.LuGreParams.from_paper()
+
+    def left(gain):
+        worst = 0.0
+        for i in d["usable"]:
+            e = d["table"][i]
+            w = im.eq6_width(e, gain, 3.0, d["period"], d["increment"], d["min_width"])
+            worst = max(worst, abs(e - d["table"][list(d["widths"]).index(w)]) / e)
+        return worst
+
+    start = math.sqrt(2 * p.mass * p.F_C * d["d1"] / (3.0 * (3.0 - p.F_C))) * 3.0 / (d["d1"] * 0.01)
+    assert d["k_pwm"] > 0 and left(d["k_pwm"]) <= left(start) + 1e-12
+    assert all(left(d["k_pwm"]) <= left(start * 2.0 ** (k / 4)) + 1e-12 for k in range(-16, 17))
+    assert im.design(tuple(sorted({**c, "k_pwm": 5000.0}.items())))["k_pwm"] == 5000.0  # a number is used as given
+
+
+def test_the_paper_implied_instance_is_the_fit_s_best_configuration(tasks):
+    """``paper-implied-step`` takes its choices from the committed fit (paper_implied.csv)."""
+    from ocsuite.problems.friction import fit
+
+    best = fit.best()
+    inst = tasks["paper-implied-step"]
+    c = inst.data["controller"]
+    assert inst.data["step"] == pytest.approx(float(best["step"]))
+    for key in ("pulse_height", "kp", "ki", "kd", "plastic_fraction"):
+        assert c[key] == pytest.approx(float(best[key])), key
+    assert str(c["k_pwm"]) == str(best["k_pwm"]) and c["displacement_read"] == best["displacement_read"]
+    # the printed values stay as printed
+    assert (c["sample_rate_hz"], c["impulse_period_s"], c["width_increment_s"]) == (2000.0, 0.01, 0.001)
+
+
+def test_the_fit_scores_outcomes_and_finds_conflicts():
+    from ocsuite.problems.friction import fit
+
+    row = fit.score({"pulse_height": 3.0, "k_pwm": "eq8", "kp": 1000.0, "ki": 1000.0, "kd": 100.0,
+                     "displacement_read": "rest", "plastic_fraction": 0.5, "step": 0.001})
+    # the printed configuration: d2 - d1 = 4.1 d1 on the 1 ms grid, so Sec. 3.2 is not reproduced
+    assert row["ok: Sec. 3.2: d2 - d1 < d1"] is False and row["residual: Sec. 3.2: d2 - d1 < d1"] == pytest.approx(3.113, rel=1e-3)
+    assert 0 <= row["reproduced"] <= 9
+    table = pd.DataFrame([{"ok: a": True, "ok: b": False, "ok: c": True}, {"ok: a": False, "ok: b": True, "ok: c": True}])
+    assert fit.conflicts(table) == [("a", "b")]

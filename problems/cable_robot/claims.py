@@ -286,24 +286,26 @@ def tolerance_loss_bound_pct(equilibrium_N: float, bounds_mm: float, points: int
     robot = CableRobot.from_paper()
 
     def index(l, p):
-        lam = np.linalg.eigvalsh(robot.stiffness(l, p))
-        return lam[0] ** 2 * lam[1] ** 2 / (lam[0] ** 2 + lam[1] ** 2)
+        lam = np.linalg.eigvalsh(robot.stiffness_batch(l, p))
+        return lam[:, 0] ** 2 * lam[:, 1] ** 2 / (lam[:, 0] ** 2 + lam[:, 1] ** 2)
 
     worst, h = 0.0, 1e-5
     for angle in math.pi + 2.0 * math.pi * np.arange(points) / points:
         p = 60.0 * np.array([math.cos(angle), math.sin(angle)])
         configurations, _ = ss.sampled_configurations(robot, p, step_mm=20.0)
-        values = np.array([index(l, p) for l in configurations])
-        for l, value in zip(configurations[np.argsort(values)[-keep:]], np.sort(values)[-keep:]):
-            grad = np.zeros((3, 2))
-            for i in range(3):
-                for j in range(2):
-                    dl = np.zeros((3, 2))
-                    dl[i, j] = h
-                    grad[i, j] = abs(index(l + dl, p) - index(l - dl, p)) / (2.0 * h * value)
-            _, ux, uy, _, _ = robot._cables(l, p)
-            per_newton = np.linalg.norm(np.linalg.pinv(np.vstack([ux, uy])), axis=1) / robot.spring_rates
-            worst = max(worst, grad.sum() * bounds_mm + float(np.sum(grad[:, 0] * per_newton)) * equilibrium_N)
+        values = index(configurations, p)
+        best = np.argsort(values)[-keep:]
+        l, value = configurations[best], values[best]
+        grad = np.zeros((len(l), 3, 2))
+        for i in range(3):
+            for j in range(2):
+                dl = np.zeros((3, 2))
+                dl[i, j] = h
+                grad[:, i, j] = np.abs(index(l + dl, p) - index(l - dl, p)) / (2.0 * h * value)
+        _, ux, uy, _, _ = robot._cables_batch(l, np.broadcast_to(p, (len(l), 2)))
+        per_newton = np.linalg.norm(np.linalg.pinv(np.stack([ux, uy], axis=1)), axis=2) / robot.spring_rates
+        bound = grad.sum(axis=(1, 2)) * bounds_mm + np.sum(grad[:, :, 0] * per_newton, axis=1) * equilibrium_N
+        worst = max(worst, float(bound.max()))
     return 100.0 * worst
 
 

@@ -95,13 +95,13 @@ def score(config: dict) -> dict:
     scaled = 0.0
     reproduced = 0
     for name, (residual, tolerance) in found.items():
-        ok = abs(residual) <= tolerance
+        ok = bool(abs(residual) <= tolerance)
         reproduced += ok
         unit = tolerance if tolerance > 0 else 1.0
         scaled += 0.0 if ok else min((abs(residual) - tolerance) / unit, 1e3) ** 2
         row[f"residual: {name}"] = residual
         row[f"ok: {name}"] = ok
-    return {**row, "reproduced": reproduced, "score": scaled, "k_pwm_used": float(frame["metric_k_pwm"].iloc[0]),
+    return {**row, "reproduced": int(reproduced), "score": float(scaled), "k_pwm_used": float(frame["metric_k_pwm"].iloc[0]),
             "error": ""}
 
 
