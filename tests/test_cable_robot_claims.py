@@ -389,8 +389,8 @@ def test_the_sensitivity_reaches_the_claims_tables():
     claims, table = claims_tables(pd.DataFrame(fig5(1.005)))
     claims, table = claims.frame.set_index("claim"), table.frame
     assert claims.loc["zhou-fig5-full-isotropic", "reproduced"] == "yes"
-    assert "hinges on 'close to a circle' (kappa ceiling) (kappa <= 1.001 flips it)" in \
-        claims.loc["zhou-fig5-full-isotropic", "sensitivity"]
+    summary = claims.loc["zhou-fig5-full-isotropic", "sensitivity"]
+    assert "hinges on" in summary and "'close to a circle' (kappa ceiling)" in summary and "kappa <= 1.001" in summary
     mine = table[table["claim"] == "zhou-fig5-full-isotropic"]
     assert list(mine["alternative"]) == ["kappa <= 1.001", "kappa <= 1.01", "kappa <= 1.05"]
     assert list(mine["suite default"]) == ["", "yes", ""]

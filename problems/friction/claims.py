@@ -102,13 +102,15 @@ FIG9 = ("shifts_before_disable", "reactivations", "shifts_after_reactivation", "
 
 
 def _fig9_text(r) -> str:
-    def at(key):
+    def at(key: str, happened: str, never: str) -> str:
         value = r[f"metric_{key}"]
-        return "never" if math.isnan(value) else f"{value:g} s"
+        return never if math.isnan(value) else f"{happened} {value:g} s"
 
-    return (f"{int(r['metric_shifts_before_disable'])} shifts, off at {at('first_disable_s')}, re-activated at "
-            f"{at('first_reactivation_s')}, {int(r['metric_shifts_after_reactivation'])} shifts after, off for good from "
-            f"{at('steady_from_s')}; final |e| {_g(r['metric_final_error'] / (0.5 * r['metric_dead_zone']))} x dead zone/2")
+    return (f"{int(r['metric_shifts_before_disable'])} shifts, {at('first_disable_s', 'off at', 'never off')}, "
+            f"{at('first_reactivation_s', 're-activated at', 'never re-activated')}, "
+            f"{int(r['metric_shifts_after_reactivation'])} shifts after, "
+            f"{at('steady_from_s', 'off for good from', 'still on at the end')}; final |e| "
+            f"{_g(r['metric_final_error'] / (0.5 * r['metric_dead_zone']))} x dead zone/2")
 
 
 def vd_reactivation(frame, before: int = 2, after: int = 1):
