@@ -289,8 +289,7 @@ def test_the_default_alternative_gives_the_claims_verdict(key):
         verdict = CLAIMS[key].check(frame)[1]
         variants = CLAIMS[key].sensitivity(frame)
         choices = {v.choice for v in variants}
-        assert choices and all(len([v for v in variants if v.choice == c]) >= 3 or
-                               len([v for v in variants if v.choice == c]) == 2 for c in choices)
+        assert choices and all(2 <= sum(v.choice == c for v in variants) <= 5 for c in choices)
         for choice in choices:
             defaults = [v for v in variants if v.choice == choice and v.default]
             assert len(defaults) == 1 and defaults[0].reproduced is verdict, choice

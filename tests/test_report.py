@@ -217,6 +217,8 @@ function __select(id, value) {
 }
 window.addEventListener("load", function () {
   var out = {initial: __state()};
+  var summary = document.getElementById("claims-summary");
+  out.claims = summary ? summary.textContent : null;
   var times = document.getElementById("plot-times");
   out.hovertext = times.data[0].hovertext[0];
   // the mouse over the first point drawn
@@ -290,6 +292,8 @@ def test_dashboard_in_a_headless_browser(report_dir, tmp_path):
     assert found, browser.stdout[-2000:]
     check = json.loads(html.unescape(found.group(1)))
     assert check["errors"] == [] and check["resources"] == []
+    # the dashboard counts the papers' claims apart from the suite's extensions
+    assert check["claims"].startswith("paper claims: ") and "; suite extensions (robustness " in check["claims"]
     problems = ["accommodation_region", "impulse_scheduling", "inverse_accommodation", "slider_planning", "stiffness_shaping"]
     assert check["problems"] == problems
     first, other, one = check["initial"], check["other_problem"], check["one_backend"]
