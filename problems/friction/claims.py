@@ -223,10 +223,19 @@ def slow_pole_cause(check):
     return cause
 
 
-def width_grid_cause() -> str:
-    measured = ("a pulse's displacement grows about as the square of its width (eq. 8), so d2 - d1 < d1 needs d2's width "
-                "below sqrt(2) times d1's, which the printed 1 ms grid gives only from a 3 ms d1")
-    return _experiment(vd_increment, {"controller": {"width_increment_s": 0.0005}}, "a 0.5 ms width grid", measured)
+GRID_MEASURED = ("a pulse's displacement grows about as the square of its width (eq. 8), so d2 - d1 < d1 needs d2's width "
+                 "below sqrt(2) times d1's, which the printed 1 ms grid gives only from a 3 ms d1")
+BAND_MEASURED = ("on the printed 1 ms grid d2 - d1 is several d1, so eq. 9's band [dead zone / 2, switching bound) is empty "
+                 "and eq. 9 never widens a pulse")
+
+
+def width_grid_cause(check, measured: str, increment_s: float, rate_hz: float = 2000.0):
+    """A finer width grid, everything else equal: does the claim then hold?"""
+    def cause() -> str:
+        change = {"controller": {"width_increment_s": increment_s, "sample_rate_hz": rate_hz}}
+        return _experiment(check, change, f"a {increment_s * 1e3:g} ms width grid at {rate_hz / 1e3:g} kHz", measured)
+
+    return cause
 
 
 VD = "van Duin et al., modified impulse controller"
@@ -241,7 +250,7 @@ CLAIMS: list[Claim] = [
           "Successive pulse displacements differ by less than d1 (d2 - d1 < d1), so a switching bound between "
           "the dead zone and d1/2 exists", "d2 - d1 < d1",
           f"d2 - d1 < d1 and eq. 9's band [dead-zone bound, switching bound) not empty, {ON_STEP}", vd_increment,
-          cause=width_grid_cause, sensitivity=configuration_sensitivity(vd_increment)),
+          cause=width_grid_cause(vd_increment, GRID_MEASURED, 0.0005), sensitivity=configuration_sensitivity(vd_increment)),
     Claim("vd-eq12-steady-state", f"{VD}, Sec. 3.3, eq. 12",
           "With the limit-cycle offset the steady-state error is at most half the dead zone", "|e| <= dead zone/2",
           f"limit-cycle-offset's final |e| at most (d2 - d1) / 4, {ON_STEP}", vd_steady_state,
@@ -258,12 +267,13 @@ CLAIMS: list[Claim] = [
           "The gain comes from eq. 9's shifts, not from the dead zone alone", "qualitative",
           f"limit-cycle-offset's tail error at least 2 times (half the factor 4 on a log scale) smaller than dead-zone-only's, "
           f"with a pulse widened by eq. 9, {ON_STEP}", vd_factor_4_mechanism, scope="mechanism",
+          cause=width_grid_cause(vd_factor_4_mechanism, BAND_MEASURED, 0.00025, 4000.0),
           sensitivity=configuration_sensitivity(vd_factor_4_mechanism, MECHANISM_READINGS)),
     Claim("vd-fig9-reactivation", f"{VD}, Sec. 3.4, Fig. 9",
           "Two shifts, the controller off; the friction's elasticity moves the mass out of the dead zone, the "
           "controller re-activates and shifts a third time, then settles", "off 0.1 s, on 0.12 s, steady 0.2 s",
           f"at least 2 eq. 9 shifts before the first switch-off, a re-activation, a shift after it, off at the end with "
-          f"|e| <= dead zone / 2, {ON_STEP}", vd_reactivation,
+          f"|e| <= dead zone / 2, {ON_STEP}", vd_reactivation, cause=width_grid_cause(vd_reactivation, BAND_MEASURED, 0.00025, 4000.0),
           sensitivity=configuration_sensitivity(vd_reactivation, FIG9_READINGS)),
     Claim("vd-fig9-reactivation-steps", f"{VD}, Sec. 3.4, Fig. 9 (suite extension)",
           "Fig. 9's sequence on other steps", "qualitative",

@@ -65,7 +65,8 @@ def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> lis
         for ax, (label, row, arrays) in zip(axes, panels):
             error = arrays["reference"] - arrays["position"]
             ax.plot(arrays["t"], error, lw=0.8, color=backend_colour(row.backend))
-            ax.axhspan(-row.metric_dead_zone, row.metric_dead_zone, color="tab:green", alpha=0.2, label="dead zone")
+            bound = row.get("metric_disable_bound", row.metric_dead_zone)  # where the controller switches off
+            ax.axhspan(-bound, bound, color="tab:green", alpha=0.2, label="dead zone")
             ax.set_ylim(-4 * row.metric_d1, 4 * row.metric_d1)
             ax.set_ylabel("error")
             ax.set_title(f"{instance}: {label}", fontsize=9)
@@ -82,7 +83,8 @@ def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> lis
         for backend, g in sorted(draws.groupby("backend")):
             ax.hist(g["metric_final_error"].clip(lower=1e-9), bins=bins, histtype="step", label=f"{backend} ({len(g)})",
                     color=backend_colour(backend))
-        ax.axvline(draws["metric_dead_zone"].iloc[0], color="0.4", ls="--", lw=1, label="dead zone (nominal)")
+        bound = draws["metric_disable_bound"] if "metric_disable_bound" in draws else draws["metric_dead_zone"]
+        ax.axvline(bound.iloc[0], color="0.4", ls="--", lw=1, label="dead-zone bound (nominal)")
         ax.set_xscale("log")
         ax.set_xlabel("final |error|")
         ax.set_ylabel("draws")
