@@ -136,11 +136,17 @@ def cmd_list(args: argparse.Namespace) -> int:
             count = f" ({_count(len(members), 'instance')})" if len(members) > 1 or name.endswith("/*") else ""
             print(f"    {members[0].problem}  {name}{count}  [{forms}]")
     print("known problems: " + ", ".join(problem_names()))
+    from ocsuite.problems import broken_problems
+
+    for name, error in sorted(broken_problems().items()):
+        print(f"  {name}: unavailable ({error})")
     print("backends:")
     for name, backend in sorted(solvers.backends().items()):
         hint = "" if backend.available() else backend.install_hint()
         state = "available" if backend.available() else f"not installed{f' ({hint})' if hint else ''}"
         print(f"  {name:22s} kinds={','.join(backend.kinds):10s} {state}")
+    for name, error in sorted(solvers.broken_families().items()):
+        print(f"  {name}: unavailable ({error})")
     print("smoothers:")
     for name, smoother in sorted(solvers.smoother_registry().items()):
         print(f"  {name:22s} {'available' if smoother.available() else 'not installed'}")
@@ -174,9 +180,13 @@ def _progress_bar(total: int):
     return bar, update
 
 
+INCOMPLETE = 3  # exit status of a run that stopped before every planned case had a row (not a signal)
+
+
 def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     from ocsuite.benchmarks import environment
-    from ocsuite.benchmarks.runner import Interrupted, configure_log, deferred_signals, interruptible, log, start_worker_server
+    from ocsuite.benchmarks.runner import (Interrupted, configure_log, deferred_signals, interruptible, log, set_last_words,
+                                           start_worker_server)
 
     if args.jobs < 1:
         raise InputError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
@@ -186,16 +196,26 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         raise InputError(f"--timeout: expected a number of seconds in (0, {MAX_TIMEOUT_S:g}], got {args.timeout}")
     if (args.executor == "dask") != bool(args.scheduler):
         raise InputError("--scheduler: expected an address with --executor dask, and only with it")
+    cores = os.cpu_count() or 1
+    if args.executor == "local" and args.jobs > cores:
+        print(f"ocsuite: warning: --jobs {args.jobs} is above this machine's {cores} cores: timed solves share them",
+              file=sys.stderr)
 
     environment.pin_threads()  # before any worker process or server starts: they inherit this environment
     if args.executor == "local":
         start_worker_server()
-    pending = _resume_plan(args, argv) if args.resume else _new_plan(args, argv)
     store = None
     try:
         with interruptible():
+            try:
+                pending = _resume_plan(args, argv) if args.resume else _new_plan(args, argv)
+            except Interrupted as stop:
+                print("ocsuite: interrupted while planning; nothing written", file=sys.stderr)
+                return 128 + stop.signum
             with _executor(args) as (workers, execute):
                 store, cases = pending(workers)
+                set_last_words(lambda signum: _last_words(args, store, signum))
+                _cap_jobs(args, store, cases)
                 instances = store.instances()
                 handler = configure_log(store.dir)
                 for warning in store.warnings:
@@ -208,6 +228,7 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
                     stats = execute(cases, store, instances, store.run_info().get("plugins", []), update)
                 finally:
                     with deferred_signals():
+                        store.update_run_info(complete=False)  # first, before anything else is written
                         store.close()
                         store.record_completeness()
                         if bar is not None:
@@ -216,31 +237,66 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
             _append_history_when_complete(store)
             from ocsuite.benchmarks.report import write_report
 
-            report = write_report(store.dir)
+            info = store.run_info()
+            report = write_report(store.dir) if info.get("cases_done") else "none (no case has a row)"
     except Interrupted as stop:
         return _interrupted(args, store, stop.signum)
     counts = ", ".join(f"{k} {v}" for k, v in sorted(stats.statuses.items())) or "nothing left to run"
     print(f"{store.dir}: {_count(stats.cases, 'case')} ({counts}); report {report}")
+    if not info.get("complete"):  # whatever the path that got here, an incomplete run does not end as done
+        print(f"ocsuite: the run is incomplete: {info.get('cases_done', '?')} of {info.get('cases_planned', '?')} cases "
+              f"have a row; finish with: {shlex.join(_resume_command(args, store))}", file=sys.stderr)
+        return INCOMPLETE
     return 0
+
+
+def _cap_jobs(args: argparse.Namespace, store, cases: list) -> None:
+    """More workers than solver groups can never help (a group is never split): cap them."""
+    groups = len({case.group for case in cases})
+    if args.executor == "local" and args.jobs > max(1, groups):
+        print(f"ocsuite: warning: --jobs {args.jobs}: capped at {max(1, groups)}, the number of solver groups left to run "
+              "(a group is never split between workers)", file=sys.stderr)
+        args.jobs = max(1, groups)
+        store.update_run_info(workers=args.jobs)
 
 
 def _count(n: int, noun: str) -> str:
     return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
-def _interrupted(args: argparse.Namespace, store, signum: int) -> int:
-    """Say how far an interrupted run got and how to finish it; exit status 128 + the signal."""
-    if store is None:
-        print("ocsuite: interrupted before the run started", file=sys.stderr)
-        return 128 + signum
-    store.record_completeness()
-    info = store.run_info()
+def _resume_command(args: argparse.Namespace, store) -> list[str]:
     command = ["ocsuite", "run", "--resume", str(store.dir)]
     command += ["--executor", args.executor] if args.executor != "local" else []
     command += ["--scheduler", args.scheduler] if args.scheduler else []
     command += ["--jobs", str(args.jobs)] if args.jobs != 1 else []
+    return command
+
+
+def _last_words(args: argparse.Namespace, store, signum: int) -> None:
+    """A second signal: the run is marked incomplete, the temporary files of a table being
+    written are removed, and the process says how to finish it before it ends."""
+    store.update_run_info(complete=False)
+    for leftover in store.dir.glob("*.tmp"):
+        leftover.unlink(missing_ok=True)
+    os.write(2, (f"ocsuite: stopped by a second {signal_name(signum)}; finish with: "
+                 f"{shlex.join(_resume_command(args, store))}\n").encode())
+
+
+def signal_name(signum: int) -> str:
+    import signal
+
+    return signal.Signals(signum).name
+
+
+def _interrupted(args: argparse.Namespace, store, signum: int) -> int:
+    """Say how far an interrupted run got and how to finish it; exit status 128 + the signal."""
+    if store is None:
+        print("ocsuite: interrupted before the run started; nothing written", file=sys.stderr)
+        return 128 + signum
+    store.record_completeness()
+    info = store.run_info()
     print(f"ocsuite: interrupted after {info['cases_done']} of {_count(info['cases_planned'], 'case')}; "
-          f"finish with: {shlex.join(command)}", file=sys.stderr)
+          f"finish with: {shlex.join(_resume_command(args, store))}", file=sys.stderr)
     return 128 + signum
 
 
@@ -319,6 +375,7 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
         if args.shard_costs is not None:
             info["shard_costs"] = str(args.shard_costs)
         info["history"] = plan.history
+        info.update(complete=False, cases_planned=len(cases), cases_done=0)  # until the run says otherwise
         if args.scheduler:
             info["scheduler"] = args.scheduler
         return RunStore.create(out, cases, plan.sources, info), cases
@@ -459,11 +516,27 @@ def _run_limits(args: argparse.Namespace) -> Limits:
     return replace(Limits(), **given)
 
 
+def _check_paths(args: argparse.Namespace) -> None:
+    """A path argument that is a symlink loop (or runs into one) gets one line."""
+    for name, value in vars(args).items():
+        for path in value if isinstance(value, list) else [value]:
+            if not isinstance(path, Path):
+                continue
+            try:
+                path.resolve()
+            except (RuntimeError, OSError) as err:  # RuntimeError: Python < 3.13's "Symlink loop"
+                option = name if name in ("out", "shards", "base", "new", "run_dir") else f"--{name.replace('_', '-')}"
+                option = f"--{option}" if option == "out" else option
+                raise InputError(f"{option}: {path}: cannot be resolved ({getattr(err, 'strerror', None) or err}); "
+                                 "expected a path that is not a symlink loop") from None
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        _check_paths(args)
         if args.command == "list":
             return cmd_list(args)
         if args.command == "run":

@@ -140,8 +140,9 @@ class _Worker:
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
-class Interrupted(Exception):
-    """SIGINT or SIGTERM ended the run."""
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM ended the run (a BaseException, like KeyboardInterrupt, so that no
+    ``except Exception`` on the way can swallow it and let an incomplete run end as if done)."""
 
     def __init__(self, signum: int):
         super().__init__(signal.Signals(signum).name)
@@ -151,28 +152,43 @@ class Interrupted(Exception):
 class _Signals:
     deferring = False            # within deferred_signals()
     deferred: int | None = None  # the signal that came meanwhile
+    stopping = False             # a first signal has come
+    last_words: Callable[[int], None] | None = None  # run on a second signal, before the process ends
 
 
 @contextlib.contextmanager
-def interruptible() -> Iterator[None]:
+def interruptible(last_words: Callable[[int], None] | None = None) -> Iterator[None]:
     """Within: SIGINT and SIGTERM raise :class:`Interrupted` in the main thread, though never
-    while a row is being stored (:func:`deferred_signals`). A second signal ends the
-    process at once; that loses no finished row either, as each is flushed when stored."""
+    while a row is being stored (:func:`deferred_signals`), whatever dispositions the process
+    inherited (a background job starts with SIGINT ignored). A second signal ends the
+    process at once with status 128 + the signal, after ``last_words(signum)`` (which marks
+    the run incomplete and removes temporary files); that loses no finished row either, as
+    each is flushed when stored."""
     def handle(signum, _frame):
-        for other in STOP_SIGNALS:
-            signal.signal(other, signal.SIG_DFL)
+        if _Signals.stopping:
+            if _Signals.last_words is not None:
+                with contextlib.suppress(Exception):
+                    _Signals.last_words(signum)
+            os._exit(128 + signum)
+        _Signals.stopping = True
         if _Signals.deferring:
             _Signals.deferred = signum
         else:
             raise Interrupted(signum)
 
     previous = {signum: signal.signal(signum, handle) for signum in STOP_SIGNALS}
+    _Signals.last_words, _Signals.stopping = last_words, False
     try:
         yield
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-        _Signals.deferred = None
+        _Signals.deferred, _Signals.last_words, _Signals.stopping = None, None, False
+
+
+def set_last_words(last_words: Callable[[int], None] | None) -> None:
+    """What a second signal runs before the process ends (within :func:`interruptible`)."""
+    _Signals.last_words = last_words
 
 
 @contextlib.contextmanager

@@ -25,14 +25,26 @@ def _registry() -> dict:
 
     from ocsuite import load_entry_points
 
+    from ocsuite import mark_broken
+
     found: dict[str, Problem] = {}
     for where, problem in load_entry_points(ENTRY_POINT_GROUP):
+        name = where.split(":", 1)[1].split(" ", 1)[0]
         if not isinstance(problem, Problem):
-            raise InputError(f"entry point {where}: expected a Problem object")
-        if problem.name in found and found[problem.name] is not problem:
-            raise InputError(f"entry point {where}: problem name {problem.name!r} is registered twice")
-        found[problem.name] = problem
+            mark_broken(ENTRY_POINT_GROUP, name, f"entry point {where}: expected a Problem object")
+        elif problem.name in found and found[problem.name] is not problem:
+            mark_broken(ENTRY_POINT_GROUP, name, f"entry point {where}: problem name {problem.name!r} is registered twice")
+        else:
+            found[problem.name] = problem
     return dict(sorted(found.items()))
+
+
+def broken_problems() -> dict[str, str]:
+    """Entry points of ``ocsuite.problems`` that could not be used, with why."""
+    from ocsuite import broken_entry_points
+
+    _registry()
+    return broken_entry_points(ENTRY_POINT_GROUP)
 
 
 def problems() -> dict:
@@ -45,4 +57,9 @@ def problem_names() -> list[str]:
 
 
 def get_problem(name: str):
-    return _registry()[name]
+    """The registered problem ``name``; one line naming the broken plugin where its entry
+    point failed to load (KeyError for a name nobody registered)."""
+    registry = _registry()
+    if name not in registry and name in broken_problems():
+        raise InputError(f"problem {name}: unavailable: {broken_problems()[name]}")
+    return registry[name]

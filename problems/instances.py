@@ -96,6 +96,8 @@ class Instance:
 
 def read_toml(path: str | Path) -> dict:
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory; expected a TOML file")
     if not path.is_file():
         raise InputError(f"{path}: file not found")
     try:
@@ -260,6 +262,10 @@ def load_instance_file(path: str | Path) -> list[Instance]:
     path = Path(path)
     doc = read_toml(path)
     name = doc.get("problem")
+    from ocsuite.problems import broken_problems
+
+    if name not in problem_names() and isinstance(name, str) and name in broken_problems():
+        raise InputError(f"{path}: problem: {name!r} is unavailable: {broken_problems()[name]}")
     if name not in problem_names():
         raise InputError(
             f"{path}: problem: expected one of {', '.join(map(repr, problem_names()))}, got {_describe(name)}"

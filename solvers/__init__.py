@@ -96,8 +96,21 @@ def get_smoother(name: str) -> smoothers.Smoother:
 
 
 def _load_entry_points() -> None:
-    from ocsuite import load_entry_points
+    from ocsuite import load_entry_points, mark_broken
 
-    for _, family in load_entry_points(ENTRY_POINT_GROUP):
-        for backend in family:
+    for where, family in load_entry_points(ENTRY_POINT_GROUP):
+        members = list(family) if isinstance(family, (list, tuple)) else None
+        if members is None or not all(isinstance(b, Backend) for b in members):
+            mark_broken(ENTRY_POINT_GROUP, where.split(":", 1)[1].split(" ", 1)[0],
+                        f"entry point {where}: expected a list of Backend objects")
+            continue
+        for backend in members:
             register_backend(backend)
+
+
+def broken_families() -> dict[str, str]:
+    """Entry points of ``ocsuite.backends`` that could not be used, with why."""
+    from ocsuite import broken_entry_points
+
+    _registry()
+    return broken_entry_points(ENTRY_POINT_GROUP)
