@@ -67,3 +67,42 @@ def test_bundled_problems_and_backends_come_from_entry_points():
     families = {p.name for p in entry_points(group="ocsuite.backends")}
     assert {"casadi-nlp", "scipy-nlp", "qp", "impulse-controllers"} <= families
     assert {"casadi-ipopt", "osqp", "pid-impulse"} <= set(solvers.backends())
+
+
+@pytest.fixture(scope="module")
+def broken_path(tmp_path_factory):
+    """A directory on the path with two third-party distributions whose entry points cannot be
+    used: a problem whose module does not import, and a backend family that is not a list."""
+    site = tmp_path_factory.mktemp("broken")
+    for name, group, value in (("broken_problem", "ocsuite.problems", "no_such_module_xyz:PROBLEM"),
+                               ("broken_backends", "ocsuite.backends", "json:dumps")):
+        info = site / f"{name}-0.1.0.dist-info"
+        info.mkdir()
+        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1.0\n")
+        (info / "entry_points.txt").write_text(f"[{group}]\n{name} = {value}\n")
+    return str(site)
+
+
+def test_a_broken_plugin_is_listed_as_unavailable_and_the_rest_works(broken_path, tmp_path):
+    listed = _cli(broken_path, "list", cwd=tmp_path)
+    assert listed.returncode == 0, listed.stderr
+    assert "broken_problem: unavailable (entry point ocsuite.problems:broken_problem (no_such_module_xyz:PROBLEM): " \
+           "cannot load it (ModuleNotFoundError: No module named 'no_such_module_xyz'))" in listed.stdout
+    assert "broken_backends: unavailable (entry point ocsuite.backends:broken_backends (json:dumps): expected a list of " \
+           "Backend objects)" in listed.stdout
+    assert "stiffness_shaping.toml" in listed.stdout and "casadi-ipopt" in listed.stdout  # the listing goes on
+    out = tmp_path / "run"
+    run = _cli(broken_path, "run", "--problem", "inverse_accommodation", "--instance", "paper-eq20", "--backend", "scipy-lsq",
+               "--smoother", "none", "--out", str(out), cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    report = _cli(broken_path, "report", str(out), "--out", str(tmp_path / "report"), cwd=tmp_path)
+    assert report.returncode == 0, report.stderr
+
+
+def test_an_instance_file_of_a_broken_plugin_names_its_error(broken_path, tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text('problem = "broken_problem"\n[[instance]]\nname = "a"\n')
+    proc = _cli(broken_path, "run", "--problem-file", str(path), "--out", str(tmp_path / "run"), cwd=tmp_path)
+    assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1
+    assert "problem: 'broken_problem' is unavailable: entry point ocsuite.problems:broken_problem" in proc.stderr
+    assert not (tmp_path / "run").exists()
