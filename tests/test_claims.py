@@ -49,3 +49,25 @@ def test_a_claim_not_reproduced_gives_its_measured_cause():
     assert "sigma_1/sigma_0 = 26.7 ms" in cause and "experiment: sigma_1 / 10, the pole at 2.67 ms" in cause
     assert cause.startswith("cause: ") == ("the claim holds" in cause)
     assert "x dead zone/2" in cause.split("experiment")[1]
+
+
+def test_every_cause_note_says_cause_only_with_its_experiment():
+    """A note says "cause" only where an experiment removed the cause in a model variant and
+    the claim then held; otherwise what was measured and "cause not established"."""
+    for claim in CLAIMS:
+        if claim.cause is None:
+            continue
+        note = claim.cause()
+        assert note == "" or note.startswith(("cause: ", "cause not established")), (claim.key, note)
+        if note.startswith("cause: "):
+            assert "experiment: " in note and "the claim holds" in note, (claim.key, note)
+
+
+def test_every_claim_has_a_scope_and_the_paper_rows_come_first_in_the_summary():
+    from ocsuite.benchmarks.claims import scope_summary
+    from ocsuite.problems.base import SCOPES
+
+    assert {c.scope for c in CLAIMS} <= set(SCOPES) and any(c.scope != "paper" for c in CLAIMS)
+    table = pd.DataFrame({"scope": ["paper", "paper", "robustness", "mechanism"], "reproduced": ["yes", "no", "no", "not run"]})
+    assert scope_summary(table) == ("paper claims: 1 yes, 1 no, 0 not run; suite extensions (robustness 1, mechanism 1): "
+                                    "0 yes, 1 no, 1 not run")

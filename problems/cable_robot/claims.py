@@ -200,7 +200,9 @@ def unreachable_directions() -> str:
         return ""
     start, end = _axis_arc(samples[(0.0, 0.0)])
     centre = [(u, e) for p, u, e in far if p == (0.0, 0.0)]
-    text = (f"measured on the model, independent of the solvers: over sampled feasible configurations (every l_i2 on "
+    # no model variant removes the cause here, so the note says what was measured, not "cause"
+    text = (f"cause not established (no experiment removes it); measured on the model, independent of the solvers: over "
+            f"sampled feasible configurations (every l_i2 on "
             f"a 10 mm grid, eq. 1's tensions along their feasible line) {len(far)} of the map's {len(instances)} pairs "
             f"have no configuration within 1 deg of perpendicular, at {len({p for p, _, _ in far})} of its "
             f"{len(samples)} points; at the centre the major axis stays within [{start:.0f}, {end:.0f}] deg")
