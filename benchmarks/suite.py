@@ -12,6 +12,7 @@ from __future__ import annotations
 import fnmatch
 import hashlib
 import json
+import os
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -76,15 +77,20 @@ class Selection:
 
 
 def resolve_suite(name_or_path: str) -> Path:
+    """A name without a path separator and without the ``.toml`` suffix is a bundled suite
+    (whatever the current directory holds of that name); anything else is a path."""
     path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
+    if path.suffix == ".toml" or "/" in name_or_path or os.sep in name_or_path:
+        if path.is_dir():
+            raise InputError(f"--suite: {path}: is a directory; expected a suite .toml file")
         if not path.is_file():
             raise InputError(f"{path}: suite file not found")
         return path
     bundled = SUITE_DIR / f"{name_or_path}.toml"
     if not bundled.is_file():
         known = ", ".join(sorted(p.stem for p in SUITE_DIR.glob("*.toml")))
-        raise InputError(f"--suite: unknown suite {name_or_path!r} (expected one of: {known}, or a .toml path)")
+        raise InputError(f"--suite: unknown suite {name_or_path!r} (expected one of: {known}, or a path to a .toml file "
+                         "with a / or the .toml suffix)")
     return bundled
 
 

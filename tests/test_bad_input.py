@@ -227,3 +227,23 @@ def test_read_only_out_directory(tmp_path):
     proc = run_cli("run", "--instance", "centre-max-stiffness-full", "--backend", "casadi-ipopt", "--smoother", "none",
                    "--out", str(blocked / "run"))
     assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1 and "Permission denied" in proc.stderr
+
+
+def test_a_suite_name_is_the_bundled_suite_whatever_the_current_directory_holds(tmp_path):
+    """``--suite nightly`` in a folder that holds something named ``nightly`` is still the
+    bundled suite; a name with a / or the .toml suffix is a path."""
+    from ocsuite.benchmarks.suite import SUITE_DIR, resolve_suite
+
+    (tmp_path / "nightly").mkdir()
+    (tmp_path / "smoke").write_text("not a suite")
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        assert resolve_suite("nightly") == SUITE_DIR / "nightly.toml"
+        assert resolve_suite("smoke") == SUITE_DIR / "smoke.toml"
+        with pytest.raises(InputError, match="is a directory"):
+            resolve_suite("./nightly")
+        with pytest.raises(InputError, match="suite file not found"):
+            resolve_suite("other.toml")
+    finally:
+        os.chdir(cwd)
