@@ -342,6 +342,18 @@ def run_local(cases: list[Case], store: RunStore, instances: Instances, jobs: in
                 elif time.monotonic() >= worker.deadline():
                     timeout = worker.waiting[0].timeout_s
                     row = failed_row(worker, "timeout", f"no answer within {timeout:g} s; worker killed")
+                    worker.kill()
+                    # when the build or the first repeat ran out of time, the case's other repeats would
+                    # build again and run out of time again: charged, not run (a later repeat that
+                    # hangs once costs its own row only)
+                    first = row.case_id == worker.batch[0].case_id
+                    charged = [c for c in worker.waiting if c.case_id != row.case_id] if first else []
+                    worker.waiting = [c for c in worker.waiting if c not in charged]
+                    finish(worker, row, lost=True)
+                    for case in charged:
+                        stats.record(_charged_timeout(case, row, timeout), store, progress)
+                    workers[index] = _Worker(ctx, plugins, output)
+                    continue
                 else:
                     continue
                 worker.kill()
@@ -354,6 +366,16 @@ def run_local(cases: list[Case], store: RunStore, instances: Instances, jobs: in
             else:
                 worker.kill()
     return stats
+
+
+def _charged_timeout(case: Case, timed_out: Row, timeout: float) -> Row:
+    """The row of a repeat not run because another repeat of its case ran out of time."""
+    row = Row.for_case(case)
+    row.status = "timeout"
+    row.message = (f"not run: repeat {timed_out.repeat} of this case had no answer within {timeout:g} s (worker killed); "
+                   "a new worker would build it again and run out of time again")
+    row.finish(0.0)
+    return row
 
 
 def configure_log(directory: Path) -> logging.Handler:

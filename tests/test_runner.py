@@ -293,3 +293,19 @@ def test_a_crash_or_a_hang_in_one_repeat_costs_that_row_only(tmp_path):
         ("test-hang-once", 0): "optimal", ("test-hang-once", 1): "timeout", ("test-hang-once", 2): "optimal"}
     assert "exit code -11" in rows["test-crash-once", 1]["message"]
     assert "no answer within 3 s" in rows["test-hang-once", 1]["message"]
+
+
+def test_a_case_whose_first_repeat_runs_out_of_time_is_not_built_again(tmp_path):
+    """The build or the first repeat ran out of time: the other repeats are charged as
+    timeouts at once (no new worker builds the case to run out of time again)."""
+    out = tmp_path / "run"
+    proc = run_cli("run", "--problem-file", str(BUNDLED), "--instance", "centre-max-stiffness-full",
+                   "--backend", "test-hang", "--smoother", "none", "--settings", "default", "--repeats", "3",
+                   "--timeout", "2", "--out", str(out), plugins=PLUGINS, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    rows = sorted(read_rows(out), key=lambda r: r["repeat"])
+    assert [r["status"] for r in rows] == ["timeout"] * 3
+    assert "no answer within 2 s" in rows[0]["message"]
+    assert all(r["message"].startswith("not run: repeat 0 of this case had no answer within 2 s") for r in rows[1:])
+    assert all(r["wall_time_s"] == 0.0 for r in rows[1:])  # recorded by the runner, never sent to a worker
+    assert (out / "run.log").read_text().count("test-hang") == 3
