@@ -46,7 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
     from ocsuite import __version__
 
     parser = _Parser(prog="ocsuite", description="Benchmark suite for optimal-control problems from robotics papers.",
-                     **_examples("ocsuite run", "ocsuite report results/runs/RUN_ID", "ocsuite history --since a1b2c3d"))
+                     **_examples("ocsuite run", "ocsuite report results/runs/RUN_ID",
+                                 "ocsuite history --history results/history.csv --since c47a34e"))
     parser.add_argument("--version", action="version", version=f"ocsuite {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -59,7 +60,9 @@ def build_parser() -> argparse.ArgumentParser:
                                      "ocsuite run --problem stiffness_shaping --backend casadi-ipopt --instance 'centre-*'",
                                      "ocsuite run --problem-file my.toml --out results/runs/mine",
                                      "ocsuite run --resume results/runs/20260101T000000Z-1a2b3c"))
-    run.add_argument("--suite", help="suite name under benchmarks/ or a suite .toml path (default: smoke)")
+    run.add_argument("--suite", help="a bundled suite by name (smoke, paper, nightly: a name without / and without the .toml "
+                                     "suffix is always the bundled one, whatever the current directory holds) or the path "
+                                     "of a suite file (default: smoke)")
     run.add_argument("--problem-file", action="append", metavar="FILE", help="run the instances of this file (repeatable)")
     run.add_argument("--problem", action="append", help="only these problems (comma list, repeatable)")
     run.add_argument("--instance", action="append", help="only instances matching these glob patterns")
@@ -71,7 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="local worker processes (default), a Dask cluster (dask, with --scheduler) or a new local Dask cluster")
     run.add_argument("--scheduler", metavar="ADDRESS", help="address of the Dask scheduler (with --executor dask)")
     run.add_argument("--repeats", type=int, help="repeats per case (overrides the suite)")
-    run.add_argument("--timeout", type=float, help="per-case time limit in seconds (overrides the suite)")
+    run.add_argument("--timeout", type=float, metavar="S",
+                     help="hard limit in seconds on each step of a case's repeats (build with warm-up, each repeat): the "
+                          "worker is killed and replaced, the row says timeout (overrides the suite's timeout_s)")
     run.add_argument("--out", type=Path, help=f"run directory (default {DEFAULT_RESULTS}/<run_id>)")
     run.add_argument("--resume", type=Path, metavar="DIR", help="finish the run in DIR: run only its missing cases")
     run.add_argument("--shard", metavar="K/N", help="run only the K-th of N slices of the case matrix (whole solver groups, balanced)")
@@ -83,10 +88,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     merge = sub.add_parser("merge", help="join the run directories of shards into one run directory",
                            **_examples("ocsuite merge results/runs/merged shard-1 shard-2 shard-3"))
-    merge.add_argument("out", type=Path, help="the merged run directory (must not exist)")
+    merge.add_argument("out", type=Path, help="the merged run directory (missing or empty)")
     merge.add_argument("shards", type=Path, nargs="+", help="run directories of the shards")
     merge.add_argument("--allow-incomplete", action="store_true",
-                       help="merge shards with cases not yet run (the merged run is marked incomplete)")
+                       help="merge shards with cases not yet run, or with a shard of the plan missing "
+                            "(the merged run is marked incomplete)")
 
     compare = sub.add_parser("compare", help="compare two stored runs; exit 1 on a regression",
                              **_examples("ocsuite compare results/baseline results/runs/RUN_ID",
@@ -99,18 +105,23 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--objective-rtol", type=float, default=1e-6, help="relative objective tolerance (default 1e-6)")
     compare.add_argument("--fail-on", default="time,success,objective,status,missing",
                          help="checks that fail the run (comma list of time, success, objective, status, missing)")
-    compare.add_argument("--out", type=Path, help="also write the Markdown report to this file")
+    compare.add_argument("--out", type=Path, metavar="FILE",
+                         help="also write the Markdown report to FILE: a new file, or one an earlier compare wrote "
+                              "(replaced); any other file is refused")
 
     report = sub.add_parser("report", help="write the report of a stored run (Markdown, HTML, CSV tables, figures)",
                             **_examples("ocsuite report results/runs/RUN_ID",
                                         "ocsuite report results/baseline --out results/",
                                         "ocsuite report results/runs/RUN_ID --compare results/baseline"))
     report.add_argument("run_dir", type=Path)
-    report.add_argument("--out", type=Path, help="directory for the report (default: the run directory)")
+    report.add_argument("--out", type=Path, metavar="OUTDIR",
+                        help="directory for the report (default: the run directory): missing, empty, a run directory "
+                             "or one a report was written to (it holds report-files.csv)")
     report.add_argument("--compare", type=Path, metavar="BASE", help="add the comparison with this base run")
 
     history = sub.add_parser("history", help="the steps in solve time and success rate across the runs of a history table",
-                             **_examples("ocsuite history", "ocsuite history --history results/history.csv --since c47a34e"))
+                             **_examples("ocsuite history --history results/history.csv",
+                                         "ocsuite history --history results/history.csv --since c47a34e"))
     history.add_argument("--history", type=Path, default=DEFAULT_RESULTS / "history.csv", metavar="FILE",
                          help=f"the history table (default {DEFAULT_RESULTS / 'history.csv'})")
     history.add_argument("--since", metavar="COMMIT", help="only the changes at runs after the last run of this commit (a unique prefix)")
@@ -187,6 +198,7 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     from ocsuite.benchmarks import environment
     from ocsuite.benchmarks.runner import (Interrupted, configure_log, deferred_signals, interruptible, log, set_last_words,
                                            start_worker_server)
+    from ocsuite.benchmarks.store import WriteFailed
 
     if args.jobs < 1:
         raise InputError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
@@ -228,7 +240,8 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
                     stats = execute(cases, store, instances, store.run_info().get("plugins", []), update)
                 finally:
                     with deferred_signals():
-                        store.update_run_info(complete=False)  # first, before anything else is written
+                        if store.failed is None:
+                            store.update_run_info(complete=False)  # first, before anything else is written
                         store.close()
                         store.record_completeness()
                         if bar is not None:
@@ -241,6 +254,11 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
             report = write_report(store.dir) if info.get("cases_done") else "none (no case has a row)"
     except Interrupted as stop:
         return _interrupted(args, store, stop.signum)
+    except WriteFailed as err:  # a full disk, no permission: the rows on disk stay valid
+        print(f"ocsuite: error: {one_line(str(err))}; the run stopped at its first failed write; "
+              f"finish with: {shlex.join(_resume_command(args, store)) if store is not None else 'ocsuite run (again)'}",
+              file=sys.stderr)
+        return INCOMPLETE
     counts = ", ".join(f"{k} {v}" for k, v in sorted(stats.statuses.items())) or "nothing left to run"
     print(f"{store.dir}: {_count(stats.cases, 'case')} ({counts}); report {report}")
     if not info.get("complete"):  # whatever the path that got here, an incomplete run does not end as done
@@ -322,13 +340,20 @@ def _resume_plan(args: argparse.Namespace, argv: list[str]):
         raise InputError(f"--resume: expected no {given[0]} with it (the run directory fixes the cases)")
     store = RunStore.open(args.resume)
 
+    from ocsuite import __version__
+
+    made_by = store.run_info().get("ocsuite_version")
+    if made_by != __version__:
+        store.warnings.append(f"resuming a run made by ocsuite {made_by} with ocsuite {__version__}: its rows mix the two "
+                              "versions (both are recorded in run.json: ocsuite_version and resumed)")
+
     def pending(workers: int):
         done = store.done_case_ids()
         cases = [replace(c, executor=args.executor, workers=workers) for c in store.cases() if c.case_id not in done]
         resumed = store.run_info().get("resumed", [])
         store.update_run_info(resumed=resumed + [{
             "utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-            "command": ["ocsuite", *argv], "executor": args.executor, "workers": workers}])
+            "command": ["ocsuite", *argv], "executor": args.executor, "workers": workers, "ocsuite_version": __version__}])
         return store, cases
 
     return pending
@@ -352,6 +377,9 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
         raise InputError("--suite: expected a suite name or a .toml path")
     plan = (plan_problem_files(args.problem_file, sel) if args.problem_file
             else plan_suite(args.suite or DEFAULT_SUITE, sel))
+    from ocsuite.benchmarks.records import plan_fingerprint
+
+    full_plan = (plan_fingerprint(plan.cases), len(plan.cases))  # what merge checks the shards against
     shard = _shard(args.shard)
     if args.shard_costs is not None and shard is None:
         raise InputError("--shard-costs: expected --shard K/N with it")
@@ -372,6 +400,7 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
         info["threads"] = environment.pin_threads()
         info["plugins"] = solvers.plugins()
         info["shard"] = args.shard
+        info["plan_hash"], info["plan_cases"] = full_plan
         if args.shard_costs is not None:
             info["shard_costs"] = str(args.shard_costs)
         info["history"] = plan.history
@@ -425,6 +454,7 @@ def _shard(value: str | None) -> tuple[int, int] | None:
 
 
 def cmd_merge(args: argparse.Namespace) -> int:
+    """Merge the shards' run directories into OUT (missing or empty), then report it."""
     from ocsuite.benchmarks.report import write_report
     from ocsuite.benchmarks.store import merge_runs
 
@@ -433,13 +463,20 @@ def cmd_merge(args: argparse.Namespace) -> int:
     report = write_report(store.dir)
     info = store.run_info()
     state = "complete" if info["complete"] else "incomplete"
+    missing = info.get("shards_missing") or []
+    state += f"; shard {', '.join(missing)} missing" if missing else ""
     print(f"{store.dir}: {info['cases_done']} of {_count(info['cases_planned'], 'case')} from "
           f"{_count(len(args.shards), 'shard')} ({state}); report {report}")
     return 0
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    """Compare two runs. With ``--out FILE`` the Markdown is also written to FILE, atomically:
+    a new file, or one an earlier ``ocsuite compare`` wrote (its first line ``# Comparison: ``),
+    which is replaced, as a user re-running a comparison expects; a directory, a file in no
+    directory or any other existing file is refused before anything is compared."""
     from ocsuite.benchmarks.compare import CHECKS, Thresholds, compare, render
+    from ocsuite.benchmarks.store import check_compare_out, write_text_atomic
 
     fail_on = tuple(n.strip() for n in args.fail_on.split(","))
     for name in fail_on:
@@ -452,12 +489,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise InputError(f"--alpha: expected a level in (0, 1), got {args.alpha}")
     if args.min_time < 0 or args.objective_rtol < 0:
         raise InputError("--min-time, --objective-rtol: expected non-negative numbers")
+    if args.out:
+        check_compare_out(args.out)
     thresholds = Thresholds(factor=args.factor, alpha=args.alpha, min_time_s=args.min_time,
                             objective_rtol=args.objective_rtol, fail_on=fail_on)
     result = compare(args.base, args.new, thresholds)
     text = render(result, args.base, args.new, thresholds)
     if args.out:
-        args.out.write_text(text)
+        write_text_atomic(args.out, text)
     print(text, end="")
     return 1 if any(not r.get("ignored") for r in result.regressions) else 0
 
@@ -466,18 +505,20 @@ def cmd_report(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from ocsuite.benchmarks.report import write_report
-    from ocsuite.benchmarks.store import load_results
+    from ocsuite.benchmarks.store import load_run
 
     path = write_report(args.run_dir, args.out, base=args.compare)
-    frame, info = load_results(args.run_dir)
+    run = load_run(args.run_dir)
+    frame, info = run.frame, run.info
     successful = int(frame["success"].sum())
     share = f" ({100 * successful / len(frame):.1f}%)" if len(frame) else ""
+    left_out = f"; {_count(run.left_out, 'bad line')} of rows.jsonl left out" if run.left_out else ""
     from ocsuite.benchmarks.claims import scope_summary
 
     claims = pd.read_csv(path.parent / "tables" / "claims.csv", keep_default_na=False)
     tables = path.parent / "tables"
     print(f"run {info.get('run_id', '?')} (suite {info.get('suite', '?')}): {_count(len(frame), 'row')}, "
-          f"{successful} successful{share}")
+          f"{successful} successful{share}{left_out}")
     print(scope_summary(claims))
     print(f"report: {path}, {path.with_suffix('.html')}")
     print(f"tables: {tables}{os.sep} ({_count(len(list(tables.glob('*.csv'))), 'CSV file')})")

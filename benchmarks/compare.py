@@ -19,7 +19,9 @@ Otherwise a case regresses when:
 - ``missing``: it is in the base run and not in the new one.
 
 Gained successes, speed-ups (confirmed by the same rank test) and new cases are
-reported but never fail.
+reported but never fail. Bad lines of a run's ``rows.jsonl`` are left out (with a
+warning, :mod:`benchmarks.readers`); the comparison says how many, and a case missing
+from a new run that has them says so.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ import pandas as pd
 
 from ocsuite.benchmarks import document
 from ocsuite.benchmarks.document import Heading, Text
-from ocsuite.benchmarks.store import load_results
+from ocsuite.benchmarks.store import RunData, load_run
 
 KEY = ["problem", "instance", "formulation", "backend", "settings", "smoother"]
 CHECKS = ("time", "success", "objective", "status", "missing")
@@ -54,6 +56,7 @@ class Comparison:
     untimed: list[dict] = field(default_factory=list)  # too few repeats for the rank test
     new_cases: int = 0
     matched: int = 0
+    notes: list[str] = field(default_factory=list)  # what the readers left out of either run
 
 
 MIN_REPEATS = 3  # a side, for the rank test: with 3 a side the smallest p is exactly 0.05
@@ -86,10 +89,20 @@ def _versions(frame: pd.DataFrame) -> set:
     return set(frame["formulation_version"].dropna())
 
 
+def _left_out(label: str, directory: Path, run: RunData) -> list[str]:
+    if not run.left_out:
+        return []
+    lines = f"{run.left_out} bad line{'' if run.left_out == 1 else 's'}"
+    return [f"The {label} run's rows.jsonl ({directory}) has {lines} (not JSON, cut off, or not a row of a planned case), "
+            "left out: their cases count as missing."]
+
+
 def compare(base_dir: Path, new_dir: Path, t: Thresholds) -> Comparison:
-    base, _ = load_results(base_dir)
-    new, _ = load_results(new_dir)
-    out = Comparison()
+    base_run, new_run = load_run(base_dir), load_run(new_dir)
+    base, new = base_run.frame, new_run.frame
+    out = Comparison(notes=_left_out("base", base_dir, base_run) + _left_out("new", new_dir, new_run))
+    missing = "not in the new run" + (f" (its rows.jsonl has {new_run.left_out} bad line{'' if new_run.left_out == 1 else 's'}, "
+                                      "left out)" if new_run.left_out else "")
     base_groups = dict(tuple(base.groupby(KEY, sort=True)))
     new_groups = dict(tuple(new.groupby(KEY, sort=True)))
     out.new_cases = len(set(new_groups) - set(base_groups))
@@ -97,7 +110,7 @@ def compare(base_dir: Path, new_dir: Path, t: Thresholds) -> Comparison:
         case = " | ".join(str(k) for k in key)
         n = new_groups.get(key)
         if n is None:
-            out.regressions.append({"case": case, "check": "missing", "detail": "not in the new run"})
+            out.regressions.append({"case": case, "check": "missing", "detail": missing})
             continue
         out.matched += 1
         old_versions, new_versions = _versions(b), _versions(n)
@@ -143,6 +156,7 @@ def summary_blocks(result: Comparison, t: Thresholds, level: int = 2) -> list:
         Text(f"{result.matched} case{'' if result.matched == 1 else 's'} matched, {result.new_cases} new; thresholds: time x{t.factor:g} "
              f"(rank test at {t.alpha:g}, {MIN_REPEATS}+ repeats a side, medians under {t.min_time_s:g} s not timed), "
              f"objective rtol {t.objective_rtol:g}; failing checks: {', '.join(t.fail_on)}."),
+        *(Text(note) for note in result.notes),
         Heading(level, f"Regressions ({len(failing)})"),
         Text("Each fails the run (exit status 1)."),
         document.table("compare-regressions", ["case", "check", "detail"],

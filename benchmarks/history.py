@@ -19,7 +19,6 @@ starts, at the first run of the new level, when it is also larger than a minimum
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,12 +28,13 @@ import pandas as pd
 from ocsuite.benchmarks import document
 from ocsuite.benchmarks.aggregates import aggregate_table
 from ocsuite.benchmarks.figures import commit_label
-from ocsuite.benchmarks.store import load_results
+from ocsuite.benchmarks.readers import HISTORY_COLUMNS, read_history_file, read_history_table, warn
+from ocsuite.benchmarks.store import WriteFailed, load_results, write_text_atomic
 from ocsuite.problems.errors import InputError
 
 FILE_NAME = "history.csv"
-COLUMNS = ["run_id", "started_utc", "git_commit", "git_dirty", "suite", "problem", "settings", "backend", "rows",
-           "success_rate", "false_success_rate", "shifted_geomean_s"]
+QUARANTINE_NAME = "history.quarantine.csv"  # the bad rows an append moved out of the table
+COLUMNS = HISTORY_COLUMNS
 
 
 def history_path(run_dir: Path) -> Path:
@@ -55,15 +55,27 @@ def summarise(run_dir: Path) -> pd.DataFrame:
 
 
 def append_history(run_dir: Path) -> Path:
-    """Add the run's summary to the history table beside it (atomically); return its path."""
+    """Add the run's summary to the history table beside it (atomically); return its path.
+    A table that is not a history table is refused and left alone; the bad rows of one (cut
+    short, not numbers) are moved to ``history.quarantine.csv`` beside it, never dropped."""
     path = history_path(run_dir)
     summary = summarise(run_dir)
-    if path.is_file():
-        old = pd.read_csv(path)
-        summary = pd.concat([old[~old["run_id"].isin(summary["run_id"])], summary], ignore_index=True)
-    tmp = path.with_suffix(".csv.tmp")
-    summary.to_csv(tmp, index=False, lineterminator="\n")
-    os.replace(tmp, path)
+    if path.exists():
+        try:
+            old = read_history_file(path)
+        except InputError as err:
+            raise InputError(f"{err}; the run's summary was not added to it (the run directory is complete)") from None
+        if old.bad:
+            quarantine = path.with_name(QUARANTINE_NAME)
+            try:
+                with quarantine.open("a", encoding="utf-8") as fh:
+                    fh.write("".join(old.bad))
+            except OSError as err:
+                raise WriteFailed(quarantine, err) from None
+            warn(f"{path}: moved {len(old.bad)} bad row{'s' if len(old.bad) != 1 else ''} to {quarantine}")
+        frame = old.frame
+        summary = pd.concat([frame[~frame["run_id"].isin(summary["run_id"])], summary], ignore_index=True)
+    write_text_atomic(path, summary.to_csv(index=False, lineterminator="\n"))
     return path
 
 
@@ -82,12 +94,9 @@ def read_history(run_dir: Path, info: dict) -> pd.DataFrame | None:
 
 
 def load_history(path: Path) -> pd.DataFrame:
-    """A history table, oldest run first."""
-    history = pd.read_csv(path, dtype={"git_commit": str, "run_id": str, "suite": str})
-    missing = [c for c in COLUMNS if c not in history.columns]
-    if missing:
-        raise InputError(f"{path}: not a history table (no column {missing[0]!r})")
-    return history.sort_values(["started_utc", "run_id"], kind="stable").reset_index(drop=True)
+    """A history table, oldest run first (:func:`benchmarks.readers.read_history_file`: refused in
+    one line where it is not one; its bad rows left out with a warning)."""
+    return read_history_table(path)
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,9 @@ times and the problem's own metrics (``metric_<name>`` columns in the results ta
 from __future__ import annotations
 
 import hashlib
+import json
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -193,3 +195,15 @@ ROW_SCHEMA = {
     },
     "patternProperties": {"^metric_": {}},
 }
+
+
+def plan_fingerprint(cases: Iterable[Case]) -> str:
+    """A hash of a case matrix that depends neither on its order nor on who runs it: each
+    case's id, instance file, formulation version, seed, time limit and convergence flag.
+    A shard records its whole plan's (``plan_hash`` in run.json, computed before the
+    matrix is sliced), and ``merge`` recomputes it from the cases of all the shards."""
+    digest = hashlib.sha256()
+    for key in sorted((c.case_id, c.source, c.formulation_version, c.seed, float(c.timeout_s), bool(c.convergence))
+                      for c in cases):
+        digest.update(json.dumps(key).encode() + b"\n")
+    return digest.hexdigest()

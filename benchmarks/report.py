@@ -37,7 +37,7 @@ from ocsuite.benchmarks.figures import (PROFILE_TAUS, cached_figures, commit_lab
                                         frame_digest, performance_profile, trend)
 from ocsuite.benchmarks.history import change_blocks, read_history
 from ocsuite.benchmarks.limitations import limitations_table
-from ocsuite.benchmarks.store import RunStore, load_results
+from ocsuite.benchmarks.store import REPORT_MARKER, RunStore, check_report_dir, load_results, mark_report_dir
 from ocsuite.problems import cache, get_problem, problem_names
 from ocsuite.problems.errors import InputError
 from ocsuite.solvers.base import STATUSES, SUCCESS_STATUSES
@@ -257,8 +257,11 @@ def write_report(run_dir: Path, out: Path | None = None, base: Path | None = Non
     out_dir = Path(out) if out else Path(run_dir)
     if any(p.exists() and not p.is_dir() for p in (out_dir, *out_dir.parents)):
         raise InputError(f"--out: {out_dir} is (inside) a file; expected a directory")
+    check_report_dir(out_dir)  # nothing of a user's is overwritten
     history = read_history(Path(run_dir), info)
     out_dir.mkdir(parents=True, exist_ok=True)
+    if not (out_dir / REPORT_MARKER).exists():
+        mark_report_dir(out_dir, [])  # ours from the first file on, even if the report stops half-way
     profiles = {problem: performance_profiles(frame[frame["problem"] == problem], PROFILE_TAUS)
                 for problem in sorted(set(frame["problem"]))}
     jobs = figure_jobs(frame, Path(run_dir), out_dir, profiles, history)
@@ -273,10 +276,11 @@ def write_report(run_dir: Path, out: Path | None = None, base: Path | None = Non
         trends = {name.split("/")[0]: found for name, found in drawn.items() if name.endswith("/trend")}
         progress.set_postfix_str("tables and claims", refresh=True)
         blocks = blocks_of(frame, info, figures, history, trends, base, Path(run_dir))
-        document.write_tables(blocks, out_dir / "tables")
+        written = document.write_tables(blocks, out_dir / "tables")
         for problem, profile in profiles.items():  # the data of each profile figure
             if len(profile):
-                profile.to_csv(out_dir / "tables" / f"{problem}_performance_profile.csv", index=False, float_format="%.6g")
+                written.append(out_dir / "tables" / f"{problem}_performance_profile.csv")
+                profile.to_csv(written[-1], index=False, float_format="%.6g")
         path = out_dir / "report.md"
         path.write_text(document.to_markdown(blocks))
         progress.update()
@@ -290,5 +294,6 @@ def write_report(run_dir: Path, out: Path | None = None, base: Path | None = Non
         data["claims"] = scope_summary(claims.frame)
         (out_dir / "report.html").write_text(document.to_html(page, title, data))
         progress.update()
+    mark_report_dir(out_dir, [path, out_dir / "report.html", *written, *(png for found in drawn.values() for _, png in found)])
     cache.prune()
     return path

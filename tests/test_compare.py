@@ -110,3 +110,76 @@ def test_time_without_repeats_is_not_tested(tmp_path):
     # both slowed ipopt cases are listed (sqpmethod's may be too, where a busy machine takes it past 1 ms)
     slowed = [line for line in untested.splitlines() if "casadi-ipopt" in line and "1 and 1 repeats" in line]
     assert len(slowed) == 2
+
+
+# -- what the readers leave out is said, and --out never overwrites a user's file --------------------
+
+@pytest.fixture(autouse=True)
+def _fresh_warnings(monkeypatch):
+    from ocsuite.benchmarks import readers
+
+    monkeypatch.setattr(readers, "_warned", set())
+
+
+def test_a_case_left_out_for_a_bad_line_is_missing_and_says_why(tmp_path, capsys):
+    from ocsuite.benchmarks.cli import main
+    from tests.test_readers import fake_run
+
+    base, new = fake_run(tmp_path / "base"), fake_run(tmp_path / "new")
+    lines = (new / "rows.jsonl").read_text().splitlines(keepends=True)
+    (new / "rows.jsonl").write_text("".join(lines[:1] + [lines[1][:40] + "\n"] + lines[2:]))
+    assert main(["compare", str(base), str(new)]) == 1
+    captured = capsys.readouterr()
+    assert captured.err == (f"ocsuite: warning: {new / 'rows.jsonl'}: left out 1 bad line (not JSON, cut off, not a row of a "
+                            f"planned case, or a second row of one case); ocsuite run --resume {new} moves them to "
+                            "rows.quarantine.jsonl and runs their cases again\n")
+    assert f"The new run's rows.jsonl ({new}) has 1 bad line" in captured.out
+    assert failing(captured.out) == ["| p \\| i1 \\| f \\| b \\| default \\| none | missing | not in the new run (its rows.jsonl has "
+                                     "1 bad line, left out) |"]
+    # the report of that run counts the line too
+    assert main(["report", str(new), "--out", str(tmp_path / "report")]) == 0
+    assert capsys.readouterr().out.splitlines()[0].endswith("3 rows, 3 successful (100.0%); 1 bad line of rows.jsonl left out")
+
+
+@pytest.mark.parametrize("damage", ["cut", "empty", "not parquet"])
+def test_a_damaged_results_parquet_without_rows_jsonl_is_one_line(tmp_path, capsys, damage):
+    """The committed baseline's layout: run.json, cases.json and results.parquet, no rows.jsonl."""
+    from ocsuite.benchmarks.cli import main
+    from tests.test_readers import fake_run
+
+    base, new = fake_run(tmp_path / "base"), fake_run(tmp_path / "new")
+    (base / "rows.jsonl").unlink()
+    table = base / "results.parquet"
+    data = table.read_bytes()
+    table.write_bytes({"cut": data[: len(data) // 3], "empty": b"", "not parquet": b"PAR1" + b"\x00" * 64}[damage])
+    for args in (["compare", str(base), str(new)], ["report", str(base), "--out", str(tmp_path / "report")],
+                 ["report", str(new), "--compare", str(base), "--out", str(tmp_path / "report")]):
+        assert main(args) == 2, args
+        err = capsys.readouterr().err
+        assert err == (f"ocsuite: error: {table}: not a readable results table (cut short or not Parquet); expected the "
+                       "results.parquet that ocsuite run writes\n"), args
+    assert not (tmp_path / "report").exists()
+
+
+def test_compare_out_writes_a_new_file_or_replaces_its_own_only(tmp_path, capsys):
+    from ocsuite.benchmarks.cli import main
+    from tests.test_readers import fake_run
+
+    base = fake_run(tmp_path / "base")
+    out = tmp_path / "compare.md"
+    assert main(["compare", str(base), str(base), "--out", str(out)]) == 0
+    written = out.read_text()
+    assert written.startswith(f"# Comparison: {base} -> {base}\n") and written == capsys.readouterr().out
+    assert main(["compare", str(base), str(base), "--out", str(out)]) == 0 and out.read_text() == written  # its own: replaced
+    capsys.readouterr()
+    mine = tmp_path / "mine.md"
+    mine.write_text("# My notes\n")
+    refused = {mine: f"{mine} exists and is not a comparison ocsuite wrote; expected a new file, or one an earlier "
+                     "ocsuite compare --out wrote (it is replaced)",
+               tmp_path: f"{tmp_path} is a directory; expected a file for the comparison",
+               tmp_path / "no" / "such.md": f"{tmp_path / 'no'} is not a directory; expected a file in an existing directory"}
+    for path, message in refused.items():
+        assert main(["compare", str(base), str(base), "--out", str(path)]) == 2
+        captured = capsys.readouterr()
+        assert captured.err == f"ocsuite: error: --out: {message}\n" and captured.out == ""  # refused before comparing
+    assert mine.read_text() == "# My notes\n" and not (tmp_path / "no").exists()

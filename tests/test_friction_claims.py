@@ -143,3 +143,200 @@ def test_a_cause_note_names_its_experiment_and_says_cause_only_when_it_removes_t
     note = fc.slow_pole_cause(check)()
     assert note.startswith(start) and "experiment: sigma_1 / 10" in note and "(measured)" in note
     assert seen and seen[0] > 0  # the experiment ran the model variant
+
+
+# -- at the thresholds, exactly (unit d1: the compared ratios are exact in binary) --------------
+UNIT = dict(BASE, metric_d1=1.0, metric_d2=1.75, metric_dead_zone=0.375, metric_disable_bound=0.1875,
+            metric_switching_bound=0.475)
+
+
+def at(key: str, rows: list[dict]) -> tuple[str, bool] | None:
+    return claim(key).check(pd.DataFrame([dict(UNIT, **r) for r in rows]))
+
+
+@pytest.mark.parametrize("key, row, expected", [
+    ("vd-fig7-limit-cycle", dict(backend="pid-impulse", metric_limit_cycle_pp=0.75), True),
+    ("vd-fig7-limit-cycle", dict(backend="pid-impulse", metric_limit_cycle_pp=1.33), True),
+    ("vd-sec32-increment", dict(backend="pid-impulse", metric_d2=2.0), False),                  # d2 - d1 = d1: not below
+    ("vd-sec32-increment", dict(backend="pid-impulse", metric_disable_bound=0.475), False),     # band [b, b) empty
+    ("vd-eq12-steady-state", dict(backend="limit-cycle-offset", metric_final_error=0.1875), True),
+    ("vd-sec34-factor-4", dict(backend="limit-cycle-offset", metric_improvement_vs_pid_impulse=2.0), True),
+    ("vd-sec34-factor-4", dict(backend="limit-cycle-offset", metric_improvement_vs_pid_impulse=8.0), True),
+    ("vd-sec34-factor-4-mechanism", dict(backend="limit-cycle-offset", metric_improvement_vs_dead_zone_only=2.0,
+                                         metric_offset_pulses=1), True),
+    ("vd-fig9-reactivation", dict(FIG9, metric_final_error=0.1875, metric_dead_zone=0.375), True),
+])
+def test_each_bound_is_on_the_side_its_rule_says(key, row, expected):
+    assert at(key, [dict(row, instance="paper-step")])[1] is expected
+
+
+@pytest.mark.parametrize("median, expected", [(2.0, True), (8.0, True)])
+def test_the_draws_bounds_are_inclusive(median, expected):
+    rows = [dict(instance=f"monte-carlo/draw={k:04d}", backend="limit-cycle-offset", metric_improvement_vs_pid_impulse=r)
+            for k, r in enumerate([1.0, median, 9.0])]
+    assert at("vd-sec34-factor-4-draws", rows)[1] is expected
+
+
+# -- every required metric, every filter ---------------------------------------------------------
+FULL = {
+    "vd-fig7-limit-cycle": dict(backend="pid-impulse", metric_limit_cycle_pp=1.0),
+    "vd-sec32-increment": dict(backend="pid-impulse"),
+    "vd-eq12-steady-state": dict(backend="limit-cycle-offset", metric_final_error=0.1),
+    "vd-sec34-factor-4": dict(backend="limit-cycle-offset", metric_improvement_vs_pid_impulse=4.0),
+    "vd-sec34-factor-4-mechanism": dict(backend="limit-cycle-offset", metric_improvement_vs_dead_zone_only=4.0,
+                                        metric_offset_pulses=2),
+    "vd-fig9-reactivation": dict(FIG9, metric_final_error=0.1, metric_dead_zone=0.375),
+}
+NEEDED = {
+    "vd-fig7-limit-cycle": ("limit_cycle_pp", "d1"),
+    "vd-sec32-increment": ("d1", "d2", "disable_bound", "switching_bound"),
+    "vd-eq12-steady-state": ("final_error", "dead_zone"),
+    "vd-sec34-factor-4": ("improvement_vs_pid_impulse",),
+    "vd-sec34-factor-4-mechanism": ("improvement_vs_dead_zone_only", "offset_pulses"),
+    "vd-fig9-reactivation": ("shifts_before_disable", "reactivations", "shifts_after_reactivation", "final_error", "dead_zone"),
+}
+
+
+@pytest.mark.parametrize("key, metric", [(k, m) for k, ms in NEEDED.items() for m in ms])
+def test_a_row_without_a_metric_the_rule_needs_is_not_judged(key, metric):
+    row = dict(FULL[key], instance="paper-step")
+    assert at(key, [row]) is not None
+    assert at(key, [dict(row, **{f"metric_{metric}": math.nan})]) is None
+
+
+@pytest.mark.parametrize("key", [k for k in FULL if k != "vd-sec32-increment"])
+def test_only_the_claim_s_controller_on_the_paper_step_counts(key):
+    """A decoy row of another controller, or of another instance, that would flip the verdict."""
+    row = dict(FULL[key], instance="paper-step")
+    verdict = at(key, [row])[1]
+    other = {"pid-impulse": "limit-cycle-offset", "limit-cycle-offset": "pid-impulse"}[row["backend"]]
+    flipped = {k: (v * 100 if isinstance(v, float) and k.startswith("metric_") and k not in ("metric_d1",) else v)
+               for k, v in row.items()}
+    flipped = {**flipped, **({"metric_offset_pulses": 0} if "metric_offset_pulses" in row else {}),
+               **({"metric_shifts_before_disable": 0} if "metric_shifts_before_disable" in row else {})}
+    assert at(key, [flipped])[1] is not verdict  # the decoy's values alone give the other verdict
+    assert at(key, [dict(flipped, backend=other), row])[1] is verdict
+    assert at(key, [dict(flipped, instance="step-0.0003"), row])[1] is verdict
+
+
+def test_a_verified_row_counts_whether_or_not_it_is_a_success():
+    """The controllers' rows are judged on what the model re-simulated (verified), success or not."""
+    row = dict(FULL["vd-eq12-steady-state"], instance="paper-step", success=False)
+    assert at("vd-eq12-steady-state", [row]) is not None
+    assert at("vd-eq12-steady-state", [dict(row, verified=False)]) is None
+    rows = [dict(FIG9, instance=name, success=False) for name in ("paper-step", "step-0.0003")]
+    assert at("vd-fig9-reactivation-steps", rows)[1] is True
+
+
+def test_the_steps_claim_needs_only_the_sequence_metrics():
+    rows = [dict(FIG9, instance=name, metric_steady_from_s=math.nan) for name in ("paper-step", "step-0.0003")]
+    assert at("vd-fig9-reactivation-steps", rows) == ("0 of 2 step instances follow Fig. 9's sequence", False)
+
+
+def test_the_fig9_rule_takes_its_shifts_as_arguments():
+    r = pd.Series(dict(FIG9, metric_shifts_after_reactivation=0, metric_final_error=0.1, metric_dead_zone=0.375))
+    assert fc.fig9_sequence(r, 2, 0) and not fc.fig9_sequence(r, 2, 1)
+    frame = pd.DataFrame([dict(UNIT, **r.to_dict())])
+    assert fc.vd_reactivation(frame, before=2, after=0)[1] and not fc.vd_reactivation(frame)[1]
+
+
+# -- the suite values as a reader sees them ----------------------------------------------------------
+@pytest.mark.parametrize("key, rows, text", [
+    ("vd-fig7-limit-cycle", [FULL["vd-fig7-limit-cycle"]],
+     "mean peak to peak 1 d1 (turning points at the impulse periods' ends, last third)"),
+    ("vd-sec32-increment", [FULL["vd-sec32-increment"]],
+     "d1 1, d2 1.75: d2 - d1 = 0.75 d1; eq. 9 band [0.1875, switching bound 0.475)"),
+    ("vd-eq12-steady-state", [dict(FULL["vd-eq12-steady-state"], metric_final_error=0.375)],
+     "final |e| 0.375 = 2 x dead zone/2"),
+    ("vd-sec34-factor-4", [FULL["vd-sec34-factor-4"]], "tail error 4 times smaller than pid-impulse's"),
+    ("vd-sec34-factor-4-mechanism", [FULL["vd-sec34-factor-4-mechanism"]],
+     "tail error 4 times smaller than dead-zone-only's; eq. 9 widened 2 pulses"),
+    ("vd-fig9-reactivation", [FULL["vd-fig9-reactivation"]],
+     "2 shifts, off at 0.1 s, re-activated at 0.12 s, 1 shifts after, off for good from 0.2 s; final |e| 0.5333 x "
+     "dead zone/2 (paper: 2 shifts, off at 0.1 s, on at 0.12 s, a third shift, steady at 0.2 s)"),
+    ("vd-fig9-reactivation", [dict(FULL["vd-fig9-reactivation"], metric_first_disable_s=math.nan,
+                                   metric_first_reactivation_s=math.nan, metric_steady_from_s=math.nan)],
+     "2 shifts, never off, never re-activated, 1 shifts after, still on at the end; final |e| 0.5333 x dead zone/2 "
+     "(paper: 2 shifts, off at 0.1 s, on at 0.12 s, a third shift, steady at 0.2 s)"),
+])
+def test_the_suite_value_text(key, rows, text):
+    assert at(key, [dict(r, instance="paper-step") for r in rows])[0] == text
+
+
+def test_the_draws_text():
+    rows = [dict(instance=f"monte-carlo/draw={k:04d}", backend="limit-cycle-offset", metric_improvement_vs_pid_impulse=r)
+            for k, r in enumerate([1.0, 3.0, 9.0])]
+    assert at("vd-sec34-factor-4-draws", rows)[0] == "over 3 draws: median 3 (10-90%: 1.4-7.8)"
+
+
+# -- the hooks built here, not at import ---------------------------------------------------------------
+def test_a_hook_lists_every_reading_and_configuration_record_by_record(monkeypatch):
+    from ocsuite.problems.base import Sensitivity
+    from ocsuite.problems.friction.experiments import paper_step
+
+    frame = pd.DataFrame([dict(UNIT, instance="paper-step", **FULL["vd-sec34-factor-4"])])
+    hook = fc.configuration_sensitivity(fc.vd_factor_4, fc.FACTOR_READINGS)
+    rows = hook(frame)
+    assert rows[:3] == [Sensitivity("reading of 'a factor of 4'", "within [2, 8]", "tail error 4 times smaller than "
+                                    "pid-impulse's", True, True),
+                        Sensitivity("reading of 'a factor of 4'", "within [3, 5.33]", "tail error 4 times smaller than "
+                                    "pid-impulse's", True, False),
+                        Sensitivity("reading of 'a factor of 4'", "at least 4", "tail error 4 times smaller than "
+                                    "pid-impulse's", True, False)]
+    configurations = [(c, label) for c, alternatives in fc.CONFIGURATION_CHOICES for label, _, _ in alternatives]
+    assert [(r.choice, r.alternative) for r in rows[3:]] == configurations
+    defaults = [r for r in rows[3:] if r.default]
+    assert all(r.suite_value == "tail error 4 times smaller than pid-impulse's" for r in defaults)  # the run's own rows
+    grid = next(r for r in rows if r.alternative == "0.25 ms at 4 kHz")
+    expected = fc.vd_factor_4(paper_step((("sample_rate_hz", 4000.0), ("width_increment_s", 0.00025)), ()))
+    assert (grid.suite_value, grid.reproduced, grid.default) == (expected[0], expected[1], False)
+    # a check that cannot judge: said so; a configuration without two plastic widths: said so
+    unjudged = fc.configuration_sensitivity(lambda _f, **_k: None)(frame)
+    assert {r.suite_value for r in unjudged} == {"not judged"} and all(r.reproduced is None for r in unjudged)
+    monkeypatch.setattr(fc, "_frame_of", lambda _change: pd.DataFrame())
+    empty = fc.configuration_sensitivity(lambda f, **_k: None if f.empty else ("v", True))(frame)
+    assert {r.suite_value for r in empty if not r.default} == {"fewer than two plastic widths"}
+    assert {(r.suite_value, r.reproduced) for r in empty if r.default} == {("v", True)}
+
+
+def test_the_configurations_a_hook_tries_are_the_ones_it_names():
+    """Each alternative changes what it says (the frames differ where they should)."""
+    base = fc._frame_of({})
+    step = fc._frame_of({"step": 0.0003})
+    longer = fc._frame_of({"horizon_s": 1.0})
+    tuned = fc._frame_of({"base": "suite-tuned-step"})
+    pole = fc._frame_of({"plant": {"sigma_1": 1200.0}})
+
+    def metric(frame, name, backend="pid-impulse"):
+        return float(frame.loc[frame["backend"] == backend, f"metric_{name}"].iloc[0])
+
+    assert metric(base, "step") == 0.001 and metric(step, "step") == 0.0003
+    assert metric(longer, "pulses") == 2 * metric(base, "pulses") == 100
+    assert metric(tuned, "k_pwm") == 32000.0 and metric(base, "k_pwm") != 32000.0
+    assert metric(pole, "d1") != metric(base, "d1")
+
+
+def test_the_cause_notes_in_full():
+    from ocsuite.problems.friction.experiments import paper_step
+
+    seen = {}
+
+    def check(frame):
+        seen["d1"] = float(frame["metric_d1"].iloc[0])
+        seen["d2"] = float(frame["metric_d2"].iloc[0])
+        return "measured", True
+
+    assert fc.slow_pole_cause(check)() == (
+        "cause: the pre-sliding pole sigma_1/sigma_0 = 26.7 ms is slower than the 10 ms impulse period (a pulse has not "
+        "settled when the next is decided); experiment: sigma_1 / 10, the pole at 2.67 ms, everything else equal, and the "
+        "claim holds (measured)")
+    assert seen["d1"] == float(paper_step((), (("sigma_1", 1200.0),))["metric_d1"].iloc[0])
+    assert fc.width_grid_cause(check, "what was measured", 0.0005)() == (
+        "cause: what was measured; experiment: a 0.5 ms width grid at 2 kHz, everything else equal, and the claim holds "
+        "(measured)")
+    assert seen["d2"] == float(paper_step((("sample_rate_hz", 2000.0), ("width_increment_s", 0.0005)), ())["metric_d2"].iloc[0])
+    assert fc.width_grid_cause(lambda _frame: ("m", False), "what", 0.00025, 4000.0)() == (
+        "cause not established: what; experiment: a 0.25 ms width grid at 4 kHz, everything else equal, and the claim "
+        "still fails (m)")
+    assert fc.width_grid_cause(lambda _frame: None, "what", 0.00025, 4000.0)() == (
+        "what; cause not established: the experiment (a 0.25 ms width grid at 4 kHz) has no plastic pair of widths")

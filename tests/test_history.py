@@ -1,13 +1,25 @@
 """The history table: complete runs of a history suite append to it; the report draws the trend and
 names the steps that the step detection finds."""
 
+import contextlib
+import io
 import math
 
 import numpy as np
 import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from ocsuite.benchmarks import readers
 from ocsuite.benchmarks.history import COLUMNS, changes, load_history, segment_starts, since
+from ocsuite.problems.errors import InputError
 from tests.conftest import run_cli
+
+
+@pytest.fixture(autouse=True)
+def _fresh_warnings(monkeypatch):
+    monkeypatch.setattr(readers, "_warned", set())
 
 SUITE = """name = "tiny"
 history = true
@@ -128,3 +140,108 @@ def test_ocsuite_history_prints_the_changes_and_since_filters(tmp_path):
     assert proc.returncode == 0 and proc.stdout.splitlines() == [f"{path}: 20 runs of suite nightly; 0 changes after commit 15cc"]
     proc = run_cli("history", "--history", str(path), "--since", "ffff")
     assert proc.returncode == 2 and "no run of commit 'ffff'" in proc.stderr
+
+
+# -- a history table that is not one is refused in one line; its bad rows are left out, counted ------
+
+HEADER = ",".join(COLUMNS)
+GOOD_ROW = "r1,2026-01-01T02:17:00+00:00,0a1b2c3d4e,False,nightly,inverse_accommodation,default,osqp,40,1.0,0.0,0.002"
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"", "empty; expected a history table"),
+    (b" \n\n", "empty; expected a history table"),
+    (bytes(range(128, 256)) * 4, "not a text file (not UTF-8)"),
+    (b"run_id,started_utc\x00\n", "not a text file (holds NUL bytes)"),
+    (b"just some notes\nof mine\n", "not a history table (no column 'run_id')"),
+    ((HEADER.replace(",backend", "") + "\n").encode(), "not a history table (no column 'backend')"),
+    (b'"an open quote\n' + b"x" * 140000, "not a CSV file"),
+])
+def test_a_file_that_is_not_a_history_table_is_refused_in_one_line(tmp_path, capsys, content, message):
+    from ocsuite.benchmarks.cli import main
+
+    path = tmp_path / "history.csv"
+    path.write_bytes(content)
+    assert main(["history", "--history", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"ocsuite: error: {path}: {message}") and err.count("\n") == 1, err
+    assert path.read_bytes() == content
+
+
+@pytest.mark.parametrize("bad, reason", [
+    (GOOD_ROW.replace(",40,", ",forty,"), "a count that is not a number"),
+    (GOOD_ROW.replace(",1.0,", ",abc,"), "a rate that is not a number"),
+    (GOOD_ROW.replace(",1.0,", ",1.5,"), "a rate above 1"),
+    (GOOD_ROW[:62], "cut short inside a problem's name (inverse_acco)"),
+    (GOOD_ROW[:20], "cut short inside the start time"),
+    (GOOD_ROW + ",extra", "a field too many"),
+    (GOOD_ROW.replace("r1,", ",", 1), "no run id"),
+])
+def test_a_bad_history_row_is_left_out_with_one_warning(tmp_path, capsys, bad, reason):
+    from ocsuite.benchmarks.cli import main
+
+    path = tmp_path / "history.csv"
+    rows = [GOOD_ROW, bad.replace("r1,", "r2,", 1), GOOD_ROW.replace("r1,", "r3,").replace("01T02", "03T02")]
+    path.write_text("\n".join([HEADER, *rows]) + "\n")
+    assert main(["history", "--history", str(path)]) == 0, reason
+    captured = capsys.readouterr()
+    assert captured.err == (f"ocsuite: warning: {path}: left out 1 bad row (cut short, or not a number where one belongs); "
+                            "every other row is kept\n"), reason
+    assert captured.out.startswith(f"{path}: 2 runs of suite nightly;"), reason
+    history = load_history(path)
+    assert list(history["run_id"]) == ["r1", "r3"] and set(history["problem"]) == {"inverse_accommodation"}
+
+
+def test_a_last_row_without_its_line_end_is_left_out(tmp_path, capsys):
+    path = tmp_path / "history.csv"
+    path.write_text("\n".join([HEADER, GOOD_ROW, GOOD_ROW.replace("r1,", "r2,").replace("0.002", "0.00")]))  # 0.002, cut
+    assert list(load_history(path)["run_id"]) == ["r1"]
+    assert "left out 1 bad row" in capsys.readouterr().err
+
+
+@settings(max_examples=200, deadline=None)
+@given(text=st.text(alphabet=st.characters(codec="utf-8"), max_size=300), keep_header=st.booleans())
+def test_any_text_is_read_as_a_history_table_or_refused_in_one_line(tmp_path_factory, text, keep_header):
+    path = tmp_path_factory.mktemp("history") / "history.csv"
+    path.write_text((HEADER + "\n" + GOOD_ROW + "\n" if keep_header else "") + text, encoding="utf-8")
+    with contextlib.redirect_stderr(io.StringIO()) as err:
+        try:
+            history = load_history(path)
+        except InputError as refused:
+            assert str(refused).startswith(str(path)) and "\n" not in str(refused)
+            assert not keep_header or "not a CSV file" in str(refused) or "not a text file" in str(refused)
+            return
+    assert set(COLUMNS) <= set(history.columns) and err.getvalue().count("\n") <= 1
+    assert history["rows"].dtype.kind in "iu" or history.empty
+    changes(history)  # the step detection runs on whatever was kept
+
+
+def test_a_report_beside_a_history_that_is_not_one_is_refused_in_one_line(tmp_path, capsys):
+    from ocsuite.benchmarks.cli import main
+    from tests.test_readers import fake_run
+
+    run = fake_run(tmp_path / "store" / "run", info={"history": True, "suite": "nightly"})
+    history = tmp_path / "store" / "history.csv"
+    history.write_bytes(b"\xff\xd8\xff\xe0 a JPEG, say")
+    assert main(["report", str(run), "--out", str(tmp_path / "report")]) == 2
+    assert capsys.readouterr().err.startswith(f"ocsuite: error: {history}: not a text file (not UTF-8)")
+    assert not (tmp_path / "report").exists()
+
+
+def test_an_append_moves_the_bad_rows_aside_and_refuses_a_table_that_is_not_one(tmp_path, capsys):
+    from ocsuite.benchmarks.history import QUARANTINE_NAME, append_history
+    from tests.test_readers import fake_run
+
+    run = fake_run(tmp_path / "store" / "run", info={"history": True, "suite": "nightly", "started_utc": "2026-02-01T00:00:00+00:00"})
+    path = tmp_path / "store" / "history.csv"
+    cut = GOOD_ROW.replace("r1,", "r0,")[:50] + "\n"
+    path.write_text(HEADER + "\n" + GOOD_ROW + "\n" + cut)
+    append_history(run)
+    assert (tmp_path / "store" / QUARANTINE_NAME).read_text() == cut
+    assert "moved 1 bad row to" in capsys.readouterr().err
+    table = load_history(path)
+    assert list(dict.fromkeys(table["run_id"])) == ["r1", "run"] and table["git_commit"].iloc[0] == "0a1b2c3d4e"
+    path.write_text("my own notes, not a history table\n")
+    with pytest.raises(InputError, match=r"not a history table \(no column 'run_id'\); the run's summary was not added"):
+        append_history(run)
+    assert path.read_text() == "my own notes, not a history table\n"

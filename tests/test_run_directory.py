@@ -4,6 +4,7 @@ import json
 import os
 import re
 import shlex
+import shutil
 import signal
 import subprocess
 import sys
@@ -152,3 +153,218 @@ def test_an_interrupted_run_keeps_its_rows_and_says_how_to_finish(tmp_path):
     assert len(ids) == len(set(ids)) == 10 and set(ids) == planned(out)
     assert json.loads((out / "run.json").read_text())["complete"] is True
 
+
+
+# -- a run directory owns only what it created -------------------------------------------------
+
+def snapshot(directory) -> dict:
+    return {str(p.relative_to(directory)): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
+def notes_folder(tmp_path):
+    notes = tmp_path / "notes"
+    notes.mkdir()
+    for name, text in (("notes.md", "my notes\n"), ("report.md", "# my own report\n"), ("results.csv", "a,b\n1,2\n")):
+        (notes / name).write_text(text)
+    return notes
+
+
+def test_run_out_on_a_folder_of_notes_is_refused_and_the_notes_untouched(tmp_path, capsys):
+    from ocsuite.benchmarks.cli import main
+
+    notes = notes_folder(tmp_path)
+    before = snapshot(notes)
+    code = main(["run", "--problem-file", str(BUNDLED), "--instance", "centre-max-stiffness-full", "--backend", "casadi-ipopt",
+                 "--smoother", "none", "--out", str(notes)])
+    assert code == 2
+    assert capsys.readouterr().err == (f"ocsuite: error: --out: {notes} is not empty (it holds 'notes.md' and 2 more); "
+                                       "expected a missing or empty directory (ocsuite writes a run only where nothing else is)\n")
+    assert snapshot(notes) == before
+
+
+def test_a_new_run_takes_a_missing_or_empty_directory_only(tmp_path):
+    from ocsuite.benchmarks.store import RunStore
+
+    RunStore.check_new(tmp_path / "missing" / "deeper")
+    (tmp_path / "empty").mkdir()
+    RunStore.check_new(tmp_path / "empty")
+    (tmp_path / "stale").mkdir()
+    (tmp_path / "stale" / "run.lock").write_text("{}\n")  # left by a writer killed before it wrote anything
+    RunStore.check_new(tmp_path / "stale")
+    (tmp_path / "hidden").mkdir()
+    (tmp_path / "hidden" / ".keep").write_text("")
+    with pytest.raises(InputError, match=r"^OUT: .*/hidden is not empty \(it holds '\.keep'\)"):
+        RunStore.check_new(tmp_path / "hidden", "OUT")
+    (tmp_path / "loop").symlink_to(tmp_path / "loop")
+    with pytest.raises(InputError, match=r"^--out: .*/loop: a symlink loop; expected a directory$"):
+        RunStore.check_new(tmp_path / "loop")
+
+
+def test_merge_out_is_a_new_directory(tmp_path):
+    from ocsuite.benchmarks.store import merge_runs
+    from tests.test_readers import fake_run
+
+    run = fake_run(tmp_path / "run")
+    notes = notes_folder(tmp_path)
+    before = snapshot(notes)
+    with pytest.raises(InputError, match=r"^OUT: .*/notes is not empty"):
+        merge_runs(notes, [run])
+    with pytest.raises(InputError, match=r"^OUT: .*/run already holds a run \(expected a new directory\)$"):
+        merge_runs(run, [run])
+    assert snapshot(notes) == before
+
+
+def test_report_out_refuses_a_folder_it_did_not_write_and_rewrites_its_own(tmp_path, capsys):
+    from ocsuite.benchmarks.cli import main
+    from ocsuite.benchmarks.store import REPORT_MARKER, check_report_dir
+    from tests.test_readers import fake_run
+
+    run = fake_run(tmp_path / "run")
+    notes = notes_folder(tmp_path)
+    before = snapshot(notes)
+    assert main(["report", str(run), "--out", str(notes)]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"ocsuite: error: --out: {notes} holds files ocsuite did not write ('notes.md' and 2 more); expected a "
+                   f"missing or empty directory, a run directory, or one an ocsuite report was written to (it holds {REPORT_MARKER})\n")
+    assert snapshot(notes) == before
+    # a new directory: the report marks it as its own, listing what it wrote; a second report rewrites it
+    out = tmp_path / "report"
+    assert main(["report", str(run), "--out", str(out)]) == 0
+    listed = (out / REPORT_MARKER).read_text().splitlines()
+    assert listed[0] == "file" and {"report.md", "report.html", "tables/environment.csv"} <= set(listed[1:])
+    assert sorted(listed[1:]) == listed[1:] and set(listed[1:]) == set(snapshot(out)) - {REPORT_MARKER}
+    (out / "mine.txt").write_text("a file of the user's beside the report\n")
+    first = snapshot(out)
+    assert main(["report", str(run), "--out", str(out)]) == 0
+    assert snapshot(out) == first  # the same bytes, and the user's file left alone
+    assert main(["report", str(run)]) == 0 and (run / REPORT_MARKER).is_file()  # into the run directory: the run's own
+    capsys.readouterr()
+    # from before the marker: a report.md of ours (its title) with its tables, as the committed results/ hold
+    legacy = tmp_path / "legacy"
+    (legacy / "tables").mkdir(parents=True)
+    (legacy / "report.md").write_text("# Run 20261214T233110Z-4131d6: suite nightly\n\ntext\n")
+    (legacy / "tables" / "environment.csv").write_text("key,value\n")
+    check_report_dir(legacy)
+    check_report_dir(REPO / "results")
+    (legacy / "tables" / "environment.csv").unlink()
+    with pytest.raises(InputError, match="holds files ocsuite did not write"):
+        check_report_dir(legacy)
+    # a results store before its first report: run directories and their history table only
+    store = tmp_path / "results"
+    shutil.copytree(run, store / "baseline")
+    (store / "history.csv").write_text("run_id,started_utc,git_commit,git_dirty,suite,problem,settings,backend,rows,"
+                                       "success_rate,false_success_rate,shifted_geomean_s\n")
+    check_report_dir(store)
+    (store / "notes.md").write_text("mine\n")
+    with pytest.raises(InputError, match=r"holds files ocsuite did not write \('notes.md'\)"):
+        check_report_dir(store)
+    (store / "notes.md").unlink()
+    (store / "history.csv").write_text("my own history, not a table of runs\n")
+    with pytest.raises(InputError, match=r"holds files ocsuite did not write \('history.csv'\)"):
+        check_report_dir(store)
+
+
+# -- shards know the whole plan ------------------------------------------------------------------
+
+def shards(tmp_path, count: int = 2, size: int = 3, **info) -> list:
+    """The run directories of the ``count`` slices of a plan of ``count * size`` cases, with the
+    keys run.json of a shard holds (``shard``, ``plan_hash``, ``plan_cases``); ``info`` overrides them."""
+    from ocsuite.benchmarks.records import plan_fingerprint
+    from tests.test_readers import case, fake_run
+
+    full = [case(k) for k in range(count * size)]
+    made = []
+    for k in range(1, count + 1):
+        keys = {"shard": f"{k}/{count}", "plan_hash": plan_fingerprint(full), "plan_cases": len(full), "history": True}
+        keys.update({key: value(k) if callable(value) else value for key, value in info.items()})
+        made.append(fake_run(tmp_path / f"s{k}", cases=full[(k - 1) * size:k * size], info=keys))
+    return made
+
+
+def test_merge_names_a_missing_shard_and_counts_the_whole_plan(tmp_path, capsys):
+    from ocsuite.benchmarks.cli import main
+
+    s1, s2 = shards(tmp_path)
+    assert main(["merge", str(tmp_path / "m"), str(s1)]) == 2
+    assert capsys.readouterr().err == ("ocsuite: error: shard 2/2 missing: 1 of the 2 shards of the plan of 6 cases given; "
+                                       "pass every shard's run directory, or merge with --allow-incomplete\n")
+    assert not (tmp_path / "m").exists()
+    assert main(["merge", str(tmp_path / "m"), str(s1), "--allow-incomplete"]) == 0
+    assert capsys.readouterr().out.startswith(f"{tmp_path / 'm'}: 3 of 6 cases from 1 shard (incomplete; shard 2/2 missing); report ")
+    info = json.loads((tmp_path / "m" / "run.json").read_text())
+    assert (info["complete"], info["cases_done"], info["cases_planned"], info["shards_missing"]) == (False, 3, 6, ["2/2"])
+    assert info["shard"] == "merged" and info["history"] is False
+    from ocsuite.benchmarks.store import RunStore
+
+    resumed = RunStore.open(tmp_path / "m")  # a resume of the merge cannot complete it: a shard is missing
+    assert resumed.record_completeness() is False
+    resumed.release()
+    assert main(["merge", str(tmp_path / "whole"), str(s2), str(s1)]) == 0
+    assert "6 of 6 cases from 2 shards (complete)" in capsys.readouterr().out
+    info = json.loads((tmp_path / "whole" / "run.json").read_text())
+    assert (info["complete"], info["cases_planned"], info["shard"], info["shards_missing"]) == (True, 6, None, [])
+    assert [m["shard"] for m in info["merged_from"]] == ["2/2", "1/2"]
+    assert all(m["git_commit"] == "c" * 40 for m in info["merged_from"])
+
+
+@pytest.mark.parametrize("edit, message", [
+    ({"git_commit": lambda k: f"{k}" * 40}, "different commits (git_commit '222222222222', the first shard's '111111111111')"),
+    ({"plan_hash": lambda k: f"plan{k}"}, "different plans (plan_hash 'plan2', the first shard's 'plan1')"),
+    ({"suite_hash": lambda k: f"h{k}"}, "different suite files (suite_hash 'h2'"),
+    ({"shard": lambda k: f"{k}/{k + 1}"}, "the shards slice the plan into different counts (2, 3)"),
+    ({"shard": lambda k: None if k == 2 else "1/2"}, "not a shard (no --shard K/N) while the others are"),
+])
+def test_merge_refuses_shards_of_different_plans_or_commits(tmp_path, edit, message):
+    from ocsuite.benchmarks.store import merge_runs
+
+    made = shards(tmp_path, **edit)
+    for allow in (False, True):
+        with pytest.raises(InputError) as err:
+            merge_runs(tmp_path / "m", made, allow_incomplete=allow)
+        assert message in str(err.value) and "\n" not in str(err.value)
+    assert not (tmp_path / "m").exists()
+
+
+def test_merge_reads_run_json_as_every_command_does(tmp_path):
+    from ocsuite.benchmarks.store import merge_runs
+
+    s1, s2 = shards(tmp_path)
+    info = json.loads((s2 / "run.json").read_text())
+    info.pop("schema_version")
+    (s2 / "run.json").write_text(json.dumps(info))
+    with pytest.raises(InputError, match=r"run.json: a run directory of schema version 1; this ocsuite reads schema version 2 only"):
+        merge_runs(tmp_path / "m", [s1, s2], allow_incomplete=True)
+
+
+def test_shards_without_the_plan_keys_still_name_the_missing_one(tmp_path):
+    """Shards written before run.json held the plan's hash and size: the slices are known by K/N."""
+    from ocsuite.benchmarks.store import merge_runs
+
+    s1, s2, s3 = shards(tmp_path, count=3, plan_hash=None, plan_cases=None)
+    with pytest.raises(InputError, match=r"^shard 2/3 missing: 2 of the 3 shards of the plan given"):
+        merge_runs(tmp_path / "m", [s1, s3])
+    merged = merge_runs(tmp_path / "m", [s1, s3], allow_incomplete=True)
+    info = merged.run_info()
+    assert (info["complete"], info["cases_done"], info["cases_planned"], info["shards_missing"]) == (False, 6, 6, ["2/3"])
+
+
+def test_merge_refuses_shards_whose_cases_are_not_the_plan(tmp_path):
+    from ocsuite.benchmarks.store import merge_runs
+
+    s1, s2 = shards(tmp_path)
+    matrix = json.loads((s2 / "cases.json").read_text())
+    matrix["cases"] = matrix["cases"][:-1]  # a case lost from a shard's matrix
+    (s2 / "cases.json").write_text(json.dumps(matrix))
+    with pytest.raises(InputError, match="the shards' cases together are not the plan they record"):
+        merge_runs(tmp_path / "m", [s1, s2])
+
+
+def test_runs_that_are_not_shards_merge_as_parts_and_keep_each_commit(tmp_path):
+    from ocsuite.benchmarks.store import merge_runs
+    from tests.test_readers import case, fake_run
+
+    parts = [fake_run(tmp_path / f"p{k}", cases=[case(2 * k), case(2 * k + 1)], info={"git_commit": f"{k}" * 40})
+             for k in (1, 2)]
+    info = merge_runs(tmp_path / "m", parts).run_info()
+    assert (info["complete"], info["shard"], info["cases_done"], info["cases_planned"]) == (False, "merged", 4, 4)
+    assert [m["git_commit"] for m in info["merged_from"]] == ["1" * 40, "2" * 40]

@@ -118,3 +118,24 @@ def test_more_jobs_than_solver_groups_are_capped(tmp_path):
     assert "--jobs 64: capped at 1, the number of solver groups left to run" in proc.stderr
     assert "is above this machine's" in proc.stderr
     assert _info(tmp_path / "run")["workers"] == 1
+
+
+def test_a_resume_by_another_version_says_so_and_records_both(tmp_path):
+    from ocsuite import __version__
+    from ocsuite.problems.instances import bundled_file
+
+    out = tmp_path / "run"
+    args = ["run", "--problem-file", str(bundled_file("inverse_accommodation.toml")), "--instance", "paper-eq20",
+            "--backend", "scipy-lsq,qpsolvers-daqp", "--smoother", "none"]
+    assert run_cli(*args, "--out", str(out)).returncode == 0
+    info = _info(out)
+    info["ocsuite_version"] = "0.0.1"
+    (out / "run.json").write_text(json.dumps(info))
+    rows = (out / "rows.jsonl").read_text().splitlines(keepends=True)
+    (out / "rows.jsonl").write_text("".join(rows[:1]))
+    proc = run_cli("run", "--resume", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert f"resuming a run made by ocsuite 0.0.1 with ocsuite {__version__}" in proc.stderr
+    info = _info(out)
+    assert info["ocsuite_version"] == "0.0.1" and info["resumed"][-1]["ocsuite_version"] == __version__
+    assert info["complete"] is True

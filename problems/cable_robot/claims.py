@@ -339,7 +339,7 @@ def zhou_acceleration_addable(frame, *, acceleration_slack=ACCELERATION_SLACK, s
     else:
         text = f"{len(ok)} of {len(every)} rows successful"
     good = ok[(ok.get("metric_failed_points", 0) == 0)
-              & (ok.get("metric_acceleration_limit_ratio", 0) <= 1 + acceleration_slack)]
+              & (ok.get("metric_acceleration_limit_ratio", 0) <= 1 + acceleration_slack) & ok["success"]]
     if not smoother_than_velocity_only:
         return text, bool(len(good))
     plain = _rows(frame, "slider_planning", "circle-360", formulations=("rate-limited",))
