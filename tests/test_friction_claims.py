@@ -263,6 +263,30 @@ def test_the_suite_value_text(key, rows, text):
     assert at(key, [dict(r, instance="paper-step") for r in rows])[0] == text
 
 
+def test_the_increment_text_in_d1():
+    row = dict(FULL["vd-sec32-increment"], instance="paper-step", metric_d1=2.0, metric_d2=3.0)
+    assert at("vd-sec32-increment", [row])[0] == "d1 2, d2 3: d2 - d1 = 0.5 d1; eq. 9 band [0.1875, switching bound 0.475)"
+
+
+def test_the_draws_claim_filters_and_needs_its_metric():
+    rows = [dict(instance=f"monte-carlo/draw={k:04d}", backend="limit-cycle-offset", metric_improvement_vs_pid_impulse=r)
+            for k, r in enumerate([1.0, 3.0, 9.0])]
+    decoys = [dict(r, backend="pid-impulse", metric_improvement_vs_pid_impulse=1.0) for r in rows]
+    assert at("vd-sec34-factor-4-draws", rows + decoys)[1] is True
+    assert at("vd-sec34-factor-4-draws", [dict(r, metric_improvement_vs_pid_impulse=math.nan) for r in rows]) is None
+
+
+def test_the_steps_claim_filters_its_controller_and_needs_its_metrics():
+    good = [dict(FIG9, instance=name) for name in ("paper-step", "step-0.0003")]
+    decoys = [dict(r, backend=b, metric_reactivations=0) for r in good for b in ("pid-impulse", "dead-zone-only")]
+    assert at("vd-fig9-reactivation-steps", good + decoys)[1] is True
+    for metric in ("final_error", "dead_zone"):
+        assert at("vd-fig9-reactivation-steps", [dict(r, **{f"metric_{metric}": math.nan}) for r in good]) is None
+    one_of_three = [dict(FIG9, instance=n, metric_reactivations=int(n == "paper-step"))
+                    for n in ("paper-step", "step-0.0003", "step-minus-0.002")]
+    assert at("vd-fig9-reactivation-steps", one_of_three)[1] is False  # 1 of 3 is below half
+
+
 def test_the_draws_text():
     rows = [dict(instance=f"monte-carlo/draw={k:04d}", backend="limit-cycle-offset", metric_improvement_vs_pid_impulse=r)
             for k, r in enumerate([1.0, 3.0, 9.0])]
@@ -274,25 +298,27 @@ def test_a_hook_lists_every_reading_and_configuration_record_by_record(monkeypat
     from ocsuite.problems.base import Sensitivity
     from ocsuite.problems.friction.experiments import paper_step
 
-    frame = pd.DataFrame([dict(UNIT, instance="paper-step", **FULL["vd-sec34-factor-4"])])
+    frame = pd.DataFrame([dict(UNIT, instance="paper-step", **dict(FULL["vd-sec34-factor-4"],
+                                                                   metric_improvement_vs_pid_impulse=3.0))])
     hook = fc.configuration_sensitivity(fc.vd_factor_4, fc.FACTOR_READINGS)
     rows = hook(frame)
-    assert rows[:3] == [Sensitivity("reading of 'a factor of 4'", "within [2, 8]", "tail error 4 times smaller than "
-                                    "pid-impulse's", True, True),
-                        Sensitivity("reading of 'a factor of 4'", "within [3, 5.33]", "tail error 4 times smaller than "
-                                    "pid-impulse's", True, False),
-                        Sensitivity("reading of 'a factor of 4'", "at least 4", "tail error 4 times smaller than "
-                                    "pid-impulse's", True, False)]
+    three = "tail error 3 times smaller than pid-impulse's"
+    assert rows[:3] == [Sensitivity("reading of 'a factor of 4'", "within [2, 8]", three, True, True),
+                        Sensitivity("reading of 'a factor of 4'", "within [3, 5.33]", three, True, False),
+                        Sensitivity("reading of 'a factor of 4'", "at least 4", three, False, False)]
     configurations = [(c, label) for c, alternatives in fc.CONFIGURATION_CHOICES for label, _, _ in alternatives]
     assert [(r.choice, r.alternative) for r in rows[3:]] == configurations
     defaults = [r for r in rows[3:] if r.default]
-    assert all(r.suite_value == "tail error 4 times smaller than pid-impulse's" for r in defaults)  # the run's own rows
+    assert all(r.suite_value == three for r in defaults)  # the run's own rows
     grid = next(r for r in rows if r.alternative == "0.25 ms at 4 kHz")
     expected = fc.vd_factor_4(paper_step((("sample_rate_hz", 4000.0), ("width_increment_s", 0.00025)), ()))
     assert (grid.suite_value, grid.reproduced, grid.default) == (expected[0], expected[1], False)
     # a check that cannot judge: said so; a configuration without two plastic widths: said so
-    unjudged = fc.configuration_sensitivity(lambda _f, **_k: None)(frame)
+    unjudged = fc.configuration_sensitivity(lambda _f, **_k: None, fc.FACTOR_READINGS)(frame)
     assert {r.suite_value for r in unjudged} == {"not judged"} and all(r.reproduced is None for r in unjudged)
+    assert unjudged[0] == Sensitivity("reading of 'a factor of 4'", "within [2, 8]", "not judged", None, True)
+    assert unjudged[3] == Sensitivity(fc.CONFIGURATION_CHOICES[0][0], fc.CONFIGURATION_CHOICES[0][1][0][0], "not judged",
+                                      None, False)
     monkeypatch.setattr(fc, "_frame_of", lambda _change: pd.DataFrame())
     empty = fc.configuration_sensitivity(lambda f, **_k: None if f.empty else ("v", True))(frame)
     assert {r.suite_value for r in empty if not r.default} == {"fewer than two plastic widths"}
