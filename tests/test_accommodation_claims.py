@@ -452,3 +452,356 @@ def test_the_sensitivity_table_carries_the_alternatives():
     summary = claims.frame.set_index("claim").loc["gp-eq20-implementable", "sensitivity"]
     assert summary.startswith("hinges on") and "window around the printed damper 0.06" in summary and "+/-0.001" in summary
     assert "relative error" not in summary and "which answers" not in summary  # 6.5e-16: no other choice flips it
+
+
+# -- the sensitivity hook built in the test body (the module's hooks are built at import) --------------
+def test_a_hook_built_here_gives_one_record_per_alternative():
+    from ocsuite.problems.base import Sensitivity
+
+    answers = {"none": None, "numpy": ("n", np.bool_(True)), "zero": ("z", 0), "yes": ("y", True)}
+
+    def check(frame, positional="x", *, mode="yes", other=1.0):
+        assert frame == "frame" and positional == "x" and other == 1.0
+        return answers[mode]
+
+    hook = gp.sweep(check, ("which", "mode", [(m, m) for m in answers]),
+                    ("listed by the frame", "mode", lambda frame: [("a", "zero", np.bool_(frame == "frame")), ("b", "yes", 0)]))
+    got = hook("frame")
+    assert got == [Sensitivity("which", "none", "no rows", None), Sensitivity("which", "numpy", "n", True),
+                   Sensitivity("which", "zero", "z", False), Sensitivity("which", "yes", "y", True, default=True),
+                   Sensitivity("listed by the frame", "a", "z", False, default=True),
+                   Sensitivity("listed by the frame", "b", "y", True)]
+    assert [type(v.reproduced) for v in got] == [type(None)] + [bool] * 5
+    assert [type(v.default) for v in got] == [bool] * 6
+    with pytest.raises(ValueError, match="no keyword 'positional'"):
+        gp.sweep(check, ("p", "positional", [("x", "x")]))
+    with pytest.raises(ValueError, match=r"check: twice: the default 'yes' must be one alternative"):
+        gp.sweep(check, ("twice", "mode", [("a", "yes"), ("b", "yes")]))
+    gp.sweep(check, ("any list", "mode", lambda _frame: []))  # a function of the frame is not checked up front
+
+
+def test_a_hook_built_here_rejudges_eq20_record_by_record():
+    from ocsuite.problems.base import Sensitivity
+
+    hook = gp.sweep(gp.gp_eq20_implementable, ("error", "error_max", [("a", 1e-8), ("b", 1e-6)]), gp.JUDGED)
+    frame = pd.DataFrame([dict(EQ20, metric_relative_error=5e-7)])
+    text = "relative error 5e-07 (scipy-lsq; at most 5e-07 over 1 successful rows); smallest damper value (eq. 2) 0.0612"
+    assert hook(frame) == [Sensitivity("error", "a", text, False), Sensitivity("error", "b", text, True, default=True),
+                           Sensitivity("which answers are judged", "the best answer of any backend", text, True,
+                                       default=True),
+                           Sensitivity("which answers are judged", "every successful answer",
+                                       text + " (farthest from 0.06: 0.0612)", True)]
+    assert hook(EMPTY) == [Sensitivity("error", "a", "no rows", None), Sensitivity("error", "b", "no rows", None, True),
+                           Sensitivity("which answers are judged", "the best answer of any backend", "no rows", None, True),
+                           Sensitivity("which answers are judged", "every successful answer", "no rows", None)]
+
+
+def test_a_hook_built_here_lists_the_grids_of_the_frame():
+    from ocsuite.problems.base import Sensitivity
+
+    hook = gp.sweep(gp.gp_parallelogram, gp.GRID)
+    both = pd.DataFrame([region_row("planar-coarse", parallelogram_mismatch=0.5), region_row()])
+    fine = "planar-fine: 100.0% of the region between the side axes; 0.29% of the parallelogram mismatched"
+    coarse = "planar-coarse: 100.0% of the region between the side axes; 50.00% of the parallelogram mismatched"
+    assert hook(both) == [Sensitivity("LP grid judged", "planar-fine grid", fine, True, default=True),
+                          Sensitivity("LP grid judged", "planar-coarse grid", coarse, False)]
+
+
+def _hook_choices(hook):
+    """The (choice, keyword, alternatives) a module-level hook was built with (its closure)."""
+    return dict(zip(hook.__code__.co_freevars, (cell.cell_contents for cell in hook.__closure__)))["choices"]
+
+
+@pytest.mark.parametrize("key", ["gp-eq20-implementable", "gp-sec5-range-limited", "gp-fig10-parallelogram",
+                                 "gp-eq19-family"])
+def test_every_claims_hook_rebuilt_here_gives_the_same_records(key):
+    import inspect
+
+    from ocsuite.problems.base import Sensitivity
+
+    claim, frame = CLAIMS[key], every_row()
+    choices = _hook_choices(claim.sensitivity)
+    defaults = {n: p.default for n, p in inspect.signature(claim.check).parameters.items() if p.kind is p.KEYWORD_ONLY}
+    expected = []
+    for choice, keyword, alternatives in choices:
+        listed = alternatives(frame) if callable(alternatives) else [(l, v, v == defaults[keyword]) for l, v in alternatives]
+        for label, value, is_default in listed:
+            result = claim.check(frame, **{keyword: value})
+            expected.append(Sensitivity(choice, label, "no rows" if result is None else result[0],
+                                        None if result is None else bool(result[1]), default=bool(is_default)))
+    assert gp.sweep(claim.check, *choices)(frame) == expected == claim.sensitivity(frame)
+
+
+# -- exactly at every threshold (values exact in binary floating point): the side the rule states -------
+def test_eq20_at_its_thresholds():
+    check = gp.gp_eq20_implementable
+    for metrics, expected in [({"relative_error": 1e-6}, True),  # at most 1e-6
+                              ({"dominance_margin": 0.075}, True), ({"dominance_margin": 0.045}, True)]:  # 0.06 +/- 0.015
+        row = dict(EQ20, **{f"metric_{k}": v for k, v in metrics.items()})
+        assert abs(row["metric_dominance_margin"] - 0.06) <= 0.015
+        assert check(pd.DataFrame([row]))[1] is expected, metrics
+    assert check(pd.DataFrame([dict(EQ20, metric_dominance_margin=0.1225)]), damper_window=0.0625)[1] is True
+    assert check(pd.DataFrame([dict(EQ20, metric_relative_error=0.25)]), error_max=0.25)[1] is True
+    assert check(pd.DataFrame([dict(EQ20, metric_relative_error=0.25)]), error_max=0.125)[1] is False
+
+
+def test_eq20_judges_every_answer_when_asked():
+    worse = dict(EQ20, backend="osqp", metric_relative_error=1e-7, metric_dominance_margin=0.2)
+    frame = pd.DataFrame([EQ20, worse])
+    assert gp.gp_eq20_implementable(frame)[1] is True
+    assert gp.gp_eq20_implementable(frame, judged="every") == (
+        "relative error 6.5e-16 (scipy-lsq; at most 1e-07 over 2 successful rows); smallest damper value (eq. 2) 0.0612 "
+        "(farthest from 0.06: 0.2)", False)
+    # the best answer is the one of smallest relative error, whatever its order
+    best_last = pd.DataFrame([dict(EQ20, backend="osqp", metric_relative_error=1e-3, metric_dominance_margin=0.2), EQ20])
+    assert gp.gp_eq20_implementable(best_last) == (
+        "relative error 6.5e-16 (scipy-lsq; at most 0.001 over 2 successful rows); smallest damper value (eq. 2) 0.0612",
+        True)
+    with pytest.raises(ValueError, match="judged: expected 'best' or 'every', got 'all'"):
+        gp.gp_eq20_implementable(frame, judged="all")
+
+
+def test_range_limited_at_its_thresholds():
+    check = gp.gp_range_limited
+    inside, outside, low = "paper-eq20-range-limited-inside", "paper-eq20-range-limited-outside", "paper-eq20-range-limited"
+    assert check(range_rows(**{inside: {"metric_relative_error": 1e-6}}))[1] is True  # zero: at most 1e-6
+    assert check(range_rows(**{outside: {"metric_relative_error": 1e-5}}))[1] is True  # positive: at least 1e-5
+    assert check(range_rows(**{inside: {"metric_relative_error": 0.25}}), inside_error_max=0.25)[1] is True
+    assert check(range_rows(**{outside: {"metric_relative_error": 0.25}}), outside_error_min=0.25)[1] is True
+    assert check(range_rows(**{outside: {"metric_relative_error": 0.25}}), outside_error_min=0.5)[1] is False
+    # the LP's s within closed_form_rtol of the closed form, inclusive
+    closed = 6.35 / LARGEST_DAMPER
+    s = closed * (1 + 1e-6)
+    apart = abs(s / closed - 1.0)
+    off = range_rows(**{outside: {"metric_scale_limit": s}})
+    assert check(off, closed_form_rtol=apart)[1] is True and check(off, closed_form_rtol=apart / 2)[1] is False
+    # every damper within bound_rtol max(1, a_max) of its bound, inclusive (a_max = 2; and 1 for a_max below 1)
+    assert check(range_rows(**{low: {"metric_damper_max": 2.0 + 1e-6 * 2.0}}))[1] is True
+    assert check(range_rows(**{low: {"metric_damper_max": 2.5}}), bound_rtol=0.25)[1] is True
+    assert check(range_rows(**{low: {"metric_damper_max": 2.5}}), bound_rtol=0.125)[1] is False
+    small = {"metric_damper_upper_bound": 0.5, "metric_damper_max": 0.75}
+    assert check(range_rows(**{low: small}), bound_rtol=0.25)[1] is True  # 0.5 + 0.25 x 1
+    assert check(range_rows(**{low: small}), bound_rtol=0.125)[1] is False
+
+
+def test_range_limited_a_closed_form_scale_of_exactly_one_is_above_the_limit():
+    check = gp.gp_range_limited
+    low, inside = "paper-eq20-range-limited", "paper-eq20-range-limited-inside"
+    at_one = {"metric_scale_limit": 1.0, "metric_scale_limit_closed_form": 1.0}
+    below = {"metric_scale_limit": 1.5, "metric_scale_limit_closed_form": 1.5, "metric_relative_error": 0.0}
+    # s = 1 is not "below the limit" (s > 1): its answer must leave a residual
+    assert check(range_rows(**{low: below, inside: dict(at_one, metric_relative_error=1e-3)}))[1] is True
+    assert check(range_rows(**{low: below, inside: dict(at_one, metric_relative_error=0.0)}))[1] is False
+
+
+def test_range_limited_text_for_the_best_and_for_every_answer():
+    second = {"paper-eq20-range-limited": 0.5, "paper-eq20-range-limited-outside": 1e-3,
+              "paper-eq20-range-limited-inside": 1e-9}
+    frame = pd.concat([range_rows(), range_rows(**{n: {"backend": "osqp", "metric_relative_error": e}
+                                                   for n, e in second.items()})], ignore_index=True)
+    head = "a_max 2: s = 0.3145796 (closed form 0.3145796), {} relative error 0.4047; " \
+           "a_max 6.35: s = 0.9987903 (closed form 0.9987903), {} relative error 0.0005208; " \
+           "a_max 6.36: s = 1.000363 (closed form 1.000363), {} relative error {}; LP and closed form at most 0 apart " \
+           "(relative)"
+    assert gp.gp_range_limited(frame) == (head.format("best", "best", "best", "6.5e-16"), True)
+    # every answer: the largest error where none may be, the smallest where one must be
+    assert gp.gp_range_limited(frame, judged="every") == (head.format("worst", "worst", "worst", "1e-09"), True)
+    off = range_rows(**{"paper-eq20-range-limited-outside": {"metric_scale_limit": 6.35 / LARGEST_DAMPER * 1.5}})
+    assert gp.gp_range_limited(off)[0].endswith("LP and closed form at most 0.5 apart (relative)")
+    assert gp.gp_range_limited(frame, bounds=("paper-eq20-range-limited",)) == (
+        "a_max 2: s = 0.3145796 (closed form 0.3145796), best relative error 0.4047; LP and closed form at most 0 apart "
+        "(relative)", False)  # one side only
+
+
+@pytest.mark.parametrize("metrics, expected", [
+    ({"region_between_side_axes": 0.99}, True), ({"parallelogram_mismatch": 0.01}, True)])
+def test_parallelogram_at_its_thresholds(metrics, expected):
+    assert gp.gp_parallelogram(pd.DataFrame([region_row(**metrics)]))[1] is expected
+
+
+def test_parallelogram_thresholds_by_keyword():
+    check = gp.gp_parallelogram
+    assert check(pd.DataFrame([region_row(region_between_side_axes=0.75)]), between_min=0.75)[1] is True
+    assert check(pd.DataFrame([region_row(region_between_side_axes=0.75)]), between_min=0.875)[1] is False
+    assert check(pd.DataFrame([region_row(parallelogram_mismatch=0.25)]), mismatch_max=0.25)[1] is True
+    assert check(pd.DataFrame([region_row(parallelogram_mismatch=0.25)]), mismatch_max=0.125)[1] is False
+
+
+def test_eq19_at_its_thresholds():
+    check = gp.gp_eq19_family
+    assert 1 / 100 == 0.01
+    assert check(pd.DataFrame([region_row(family_lp_mismatch=1, region_points=100)]))[1] is True  # at most 1%
+    assert check(pd.DataFrame([region_row(family_lp_mismatch=1, region_points=4)]), mismatch_max=0.25)[1] is True
+    assert check(pd.DataFrame([region_row(family_lp_mismatch=1, region_points=4)]), mismatch_max=0.125)[1] is False
+    for gamma in (8 + 2 ** -10, 8 - 2 ** -10):  # within gamma_tol of 8, inclusive, on either side
+        assert check(pd.DataFrame([region_row(family_gamma_max=gamma)]), gamma_tol=2 ** -10)[1] is True
+        assert check(pd.DataFrame([region_row(family_gamma_max=gamma)]), gamma_tol=2 ** -11)[1] is False
+
+
+def fake_decompositions(calls, extra=0.0, lowest=0.0, error=1e-13, counts=None):
+    """basis_decompositions' result for two matrices per n (listed from n = 6 down): n(n+1)/2
+    coefficients 0.5 (in the first ``counts[n]`` if given) and one coefficient ``extra`` in the second,
+    ``lowest`` in the first; reconstruction errors ``error`` and 0."""
+    def fake(samples, seed_offset=0):
+        calls.append((samples, seed_offset))
+        out = {}
+        for n in range(6, 1, -1):
+            ratios = np.zeros((2, n * n))
+            ratios[0, :(counts or {}).get(n, n * (n + 1) // 2)] = 0.5
+            ratios[1, :n * (n + 1) // 2] = 0.5
+            ratios[1, -1], ratios[0, -1] = extra, lowest
+            out[n] = (ratios, np.array([error, 0.0]))
+        return out
+    return fake
+
+
+def test_basis_count_text_and_its_inputs(monkeypatch):
+    calls = []
+    monkeypatch.setattr(gp, "basis_decompositions", fake_decompositions(calls))
+    assert gp.gp_basis_count(EMPTY) == (
+        "basis matrices used for n = 2..6: 3, 6, 10, 15, 21 (n(n+1)/2 = 3, 6, 10, 15, 21) over 10 random dominant "
+        "matrices; largest reconstruction error 1e-13 relative, smallest coefficient 0", True)
+    gp.gp_basis_count(EMPTY, samples=7, seed_offset=3)
+    assert calls == [(200, 0), (7, 3)]
+    monkeypatch.setattr(gp, "basis_decompositions", fake_decompositions(calls, counts={3: 7, 5: 14}))
+    value, ok = gp.gp_basis_count(EMPTY)
+    assert not ok and value.startswith("basis matrices used for n = 2..6: 3, 6-7, 10, 14-15, 21 (")
+
+
+@pytest.mark.parametrize("damage, expected", [
+    ({"extra": 1e-12}, True), ({"extra": 2e-12}, False),  # used: above 1e-12 (relative)
+    ({"lowest": -1e-12}, True), ({"lowest": -2e-12}, False),  # negative: below -1e-12
+    ({"error": 1e-12}, True), ({"error": 2e-12}, False),  # rebuilt within 1e-12
+])
+def test_basis_count_at_its_thresholds(monkeypatch, damage, expected):
+    monkeypatch.setattr(gp, "basis_decompositions", fake_decompositions([], **damage))
+    assert gp.gp_basis_count(EMPTY)[1] is expected
+
+
+def test_basis_count_thresholds_by_keyword(monkeypatch):
+    monkeypatch.setattr(gp, "basis_decompositions", fake_decompositions([], extra=0.25, lowest=-0.25, error=0.25))
+    assert gp.gp_basis_count(EMPTY, coefficient_tol=0.25, rebuild_tol=0.25)[1] is True
+    assert gp.gp_basis_count(EMPTY, coefficient_tol=0.25, rebuild_tol=0.125)[1] is False
+    assert gp.gp_basis_count(EMPTY, coefficient_tol=0.125, rebuild_tol=0.25)[1] is False
+    assert gp.gp_basis_count(EMPTY, coefficient_tol=0.25)[0].endswith(
+        "largest reconstruction error 0.25 relative, smallest coefficient -0.25")
+
+
+def test_area_ratio_text_inputs_and_interval_ends(monkeypatch):
+    calls = []
+
+    def sample(n, samples, seed=0):
+        calls.append((n, samples, seed))
+        return 0.6, 0.6 - 1.96 * 0.01, 0.6 + 1.96 * 0.01
+
+    monkeypatch.setattr(ac, "dominant_fraction_sample", sample)
+    assert gp.gp_area_ratio(EMPTY) == ("sampled dominant share of the PSD section 0.60000, 95% interval [0.58040, 0.61960]",
+                                       False)
+    assert gp.gp_area_ratio(EMPTY, level=0.99) == (
+        "sampled dominant share of the PSD section 0.60000, 99% interval [0.57424, 0.62576]", False)
+    assert gp.gp_area_ratio(EMPTY, level=0.90)[0].endswith("90% interval [0.58355, 0.61645]")
+    gp.gp_area_ratio(EMPTY, samples=123, seed=7)
+    assert calls == [(2, 400_000, 2)] * 3 + [(2, 123, 7)]
+    for interval in [(0.64, 2 / math.pi, 0.65), (0.63, 0.62, 2 / math.pi)]:  # 2/pi at an end counts as inside
+        monkeypatch.setattr(ac, "dominant_fraction_sample", sampler(interval))
+        assert gp.gp_area_ratio(EMPTY)[1] is True
+    # at 95% the model's interval is taken as it is, not rebuilt from the estimate (which would round
+    # this upper end, 0.0126 + (2/pi - 0.0126), to just below 2/pi)
+    assert 0.0126 + (2 / math.pi - 0.0126) < 2 / math.pi
+    monkeypatch.setattr(ac, "dominant_fraction_sample", sampler((0.0126, 0.01, 2 / math.pi)))
+    assert gp.gp_area_ratio(EMPTY)[1] is True
+
+
+# -- frames missing a metric each check needs: "not run" ------------------------------------------------
+@pytest.mark.parametrize("key, frame, metric, name", [
+    ("gp-eq20-implementable", pd.DataFrame([EQ20]), "relative_error", None),
+    ("gp-eq20-implementable", pd.DataFrame([EQ20]), "dominance_margin", None),
+    ("gp-fig10-parallelogram", pd.DataFrame([region_row()]), "region_between_side_axes", None),
+    ("gp-fig10-parallelogram", pd.DataFrame([region_row()]), "parallelogram_mismatch", None),
+    ("gp-eq19-family", pd.DataFrame([region_row()]), "family_lp_mismatch", None),
+    ("gp-eq19-family", pd.DataFrame([region_row()]), "region_points", None),
+    ("gp-eq19-family", pd.DataFrame([region_row()]), "family_gamma_max", None),
+    *[("gp-sec5-range-limited", range_rows(), metric, name) for metric, name in [
+        ("relative_error", "paper-eq20-range-limited"), ("damper_max", "paper-eq20-range-limited-outside"),
+        ("damper_upper_bound", "paper-eq20-range-limited-inside"), ("scale_limit", "paper-eq20-range-limited"),
+        ("scale_limit_closed_form", "paper-eq20-range-limited-outside")]],
+])
+def test_a_frame_missing_a_needed_metric_is_not_run(key, frame, metric, name):
+    assert verdict(key, frame) == "yes"
+    column = f"metric_{metric}"
+    gone = frame.copy()
+    gone[column] = gone[column].astype(float)
+    gone.loc[gone["instance"] == name if name else slice(None), column] = math.nan
+    assert verdict(key, gone) == "not run"
+    if name is None:
+        assert verdict(key, frame.drop(columns=column)) == "not run"
+
+
+# -- decoy rows another filter keeps out: each would flip the verdict if it counted ---------------------
+@pytest.mark.parametrize("key, frame, decoy", [
+    ("gp-eq20-implementable", [EQ20], dict(EQ20, instance="paper-eq20-range-limited", metric_relative_error=0.0,
+                                          metric_dominance_margin=0.5)),
+    ("gp-eq20-implementable", [EQ20], dict(EQ20, problem="accommodation_region", metric_relative_error=0.0,
+                                          metric_dominance_margin=0.5)),
+    ("gp-eq20-implementable", [EQ20], dict(EQ20, success=False, metric_relative_error=0.0, metric_dominance_margin=0.5)),
+    ("gp-fig10-parallelogram", [region_row()], region_row("planar-other", parallelogram_mismatch=0.5)),
+    ("gp-fig10-parallelogram", [region_row()], dict(region_row(parallelogram_mismatch=0.5), problem="inverse_accommodation")),
+    ("gp-eq19-family", [region_row()], dict(region_row(family_gamma_max=7.0), success=False)),
+])
+def test_rows_of_another_instance_or_problem_do_not_count(key, frame, decoy):
+    assert verdict(key, pd.DataFrame(frame)) == "yes"
+    assert CLAIMS[key].check(pd.DataFrame([decoy] + frame)) == CLAIMS[key].check(pd.DataFrame(frame))
+
+
+def test_the_region_rows_of_any_smoother_count_and_the_fine_grid_first():
+    smoothed = region_row(smoother="whatever")
+    assert verdict("gp-eq19-family", pd.DataFrame([smoothed])) == "yes"
+    assert gp.gp_eq19_family(pd.DataFrame([smoothed]))[0].startswith("planar-fine: ")
+    both = pd.DataFrame([region_row("planar-coarse", family_gamma_max=7.0), region_row()])
+    assert verdict("gp-eq19-family", both) == "yes"
+    assert gp.gp_eq19_family(both, grid="planar-coarse")[1] is False
+    assert gp.gp_parallelogram(both, grid="planar-coarse")[0].startswith("planar-coarse: ")
+    assert gp.gp_eq19_family(both, grid="planar-none") is None
+
+
+def test_range_limited_reads_each_instance_by_name():
+    frame = range_rows()
+    decoy = dict(frame.iloc[2], instance="paper-eq20-range-limited-inside-2", metric_relative_error=0.5)
+    assert gp.gp_range_limited(pd.concat([frame, pd.DataFrame([decoy])], ignore_index=True)) == gp.gp_range_limited(frame)
+
+
+# -- the suite value's text, one frame per claim -------------------------------------------------------
+@pytest.mark.parametrize("key, frame, text", [
+    ("gp-eq20-implementable", pd.DataFrame([EQ20]),
+     "relative error 6.5e-16 (scipy-lsq; at most 6.5e-16 over 1 successful rows); smallest damper value (eq. 2) 0.0612"),
+    ("gp-sec5-range-limited", range_rows(),
+     "a_max 2: s = 0.3145796 (closed form 0.3145796), best relative error 0.4047; a_max 6.35: s = 0.9987903 (closed form "
+     "0.9987903), best relative error 0.0005208; a_max 6.36: s = 1.000363 (closed form 1.000363), best relative error "
+     "6.5e-16; LP and closed form at most 0 apart (relative)"),
+    ("gp-fig10-parallelogram", pd.DataFrame([region_row()]),
+     "planar-fine: 100.0% of the region between the side axes; 0.29% of the parallelogram mismatched"),
+    ("gp-eq19-family", pd.DataFrame([region_row(family_gamma_max=8.0001234, family_gamma_high=12.0)]),
+     "planar-fine: every region point dominant for gamma in (0, 8.00012] and no further; 2 of 691 region points differ "
+     "between the eq. 19 family (gamma <= 12) and the LP region"),
+])
+def test_the_suite_value_text(key, frame, text):
+    assert CLAIMS[key].check(frame)[0] == text
+
+
+def test_the_model_only_texts_on_the_model():
+    value, ok = gp.gp_basis_count(EMPTY)
+    assert ok and value.startswith("basis matrices used for n = 2..6: 3, 6, 10, 15, 21 (n(n+1)/2 = 3, 6, 10, 15, 21) "
+                                   "over 1000 random dominant matrices; largest reconstruction error ")
+    assert value.endswith(" relative, smallest coefficient 0")
+
+
+def test_random_dominant_matrices_are_seeded_symmetric_and_of_the_shape_asked():
+    A = gp.random_dominant(4, 3, seed=11)
+    assert A.shape == (3, 4, 4) and np.array_equal(A, A.transpose(0, 2, 1))
+    assert np.array_equal(A, gp.random_dominant(4, 3, seed=11)) and not np.allclose(A, gp.random_dominant(4, 3, seed=12))
+    # regression pin of the draw: the off-diagonal from the first normals, the margins the exponentials after them
+    rng = np.random.default_rng(11)
+    off = np.triu(rng.standard_normal((3, 4, 4)), 1)
+    margins = rng.exponential(size=(3, 4))
+    assert np.array_equal(A[:, 0, 1:], off[:, 0, 1:])
+    assert np.allclose(ac.dominance_margins(A[0]), margins[0], rtol=1e-12, atol=1e-12)

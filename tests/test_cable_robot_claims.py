@@ -873,6 +873,11 @@ def test_a_map_without_axis_errors_reaches_nothing():
     assert CLAIMS["zhou-sec3d-directional"].check(pd.DataFrame(bare)) == (
         "0 of 1 (point, u) pairs reached (0%); at the centre 0 of 1 (not u = 0 deg); worst: nan deg at u = 0, (0, 0)",
         False)
+    # a successful row without a measured axis error (and no kappa column) reaches nothing either
+    unmeasured = [pair(0, 0, 0, axis_error_deg=math.nan)]
+    assert CLAIMS["zhou-sec3d-directional"].check(pd.DataFrame(unmeasured)) == (
+        "0 of 1 (point, u) pairs reached (0%); at the centre 0 of 1 (not u = 0 deg); worst: nan deg at u = 0, (0, 0)",
+        False)
 
 
 def test_the_axis_arc_is_the_complement_of_the_widest_gap():
