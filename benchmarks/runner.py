@@ -328,11 +328,14 @@ def run_local(cases: list[Case], store: RunStore, instances: Instances, jobs: in
             for index, worker in enumerate(workers):
                 if not worker.waiting:
                     continue
-                try:
-                    while worker.waiting and worker.conn.poll():
-                        finish(worker, worker.conn.recv())
-                except (EOFError, OSError):
-                    pass
+                while worker.waiting:
+                    try:  # only the pipe's errors: a failed write of the store must stop the run
+                        if not worker.conn.poll():
+                            break
+                        row = worker.conn.recv()
+                    except (EOFError, OSError):
+                        break
+                    finish(worker, row)
                 if not worker.waiting:
                     continue
                 if worker.process.sentinel in ready or not worker.process.is_alive():

@@ -139,3 +139,31 @@ def test_a_resume_by_another_version_says_so_and_records_both(tmp_path):
     info = _info(out)
     assert info["ocsuite_version"] == "0.0.1" and info["resumed"][-1]["ocsuite_version"] == __version__
     assert info["complete"] is True
+
+
+def test_a_failed_write_stops_the_run_with_one_line_and_its_resume_command(tmp_path, monkeypatch, capsys):
+    import errno
+
+    from ocsuite.benchmarks import cli, store
+    from ocsuite.problems.instances import bundled_file
+
+    real = store.RunStore.append
+    calls = []
+
+    def append(self, row):
+        calls.append(row)
+        if len(calls) == 2:
+            raise store.WriteFailed(self.dir / "rows.jsonl", OSError(errno.ENOSPC, "No space left on device"))
+        return real(self, row)
+
+    monkeypatch.setattr(store.RunStore, "append", append)
+    monkeypatch.setenv("OCSUITE_PLUGINS", "")
+    out = tmp_path / "run"
+    code = cli.main(["run", "--problem-file", str(bundled_file("inverse_accommodation.toml")), "--instance", "paper-*",
+                     "--backend", "scipy-lsq", "--smoother", "none", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 3
+    assert err.strip().splitlines()[-1] == (
+        f"ocsuite: error: {out / 'rows.jsonl'}: cannot be written (No space left on device); the run stopped at its first "
+        f"failed write; finish with: ocsuite run --resume {out}")
+    assert len((out / "rows.jsonl").read_text().splitlines()) == 1 and _info(out)["complete"] is False
