@@ -289,7 +289,7 @@ def test_merge_names_a_missing_shard_and_counts_the_whole_plan(tmp_path, capsys)
     assert capsys.readouterr().err == ("ocsuite: error: shard 2/2 missing: 1 of the 2 shards of the plan of 6 cases given; "
                                        "pass every shard's run directory, or merge with --allow-incomplete\n")
     assert not (tmp_path / "m").exists()
-    assert main(["merge", str(tmp_path / "m"), str(s1), "--allow-incomplete"]) == 0
+    assert main(["merge", str(tmp_path / "m"), str(s1), "--allow-incomplete"]) == 3  # incomplete: never 0
     assert capsys.readouterr().out.startswith(f"{tmp_path / 'm'}: 3 of 6 cases from 1 shard (incomplete; shard 2/2 missing); report ")
     info = json.loads((tmp_path / "m" / "run.json").read_text())
     assert (info["complete"], info["cases_done"], info["cases_planned"], info["shards_missing"]) == (False, 3, 6, ["2/2"])

@@ -178,8 +178,8 @@ def test_merge_refuses_an_unfinished_shard(tmp_path):
     assert refused.returncode == 2 and "1 of its cases have no row" in refused.stderr
     assert len(refused.stderr.splitlines()) == 1 and not (tmp_path / "m").exists()
     allowed = run_cli("merge", str(tmp_path / "m"), str(tmp_path / "s1"), str(tmp_path / "s2"), "--allow-incomplete")
-    assert allowed.returncode == 0, allowed.stderr
-    assert "(incomplete)" in allowed.stdout
+    assert allowed.returncode == 3, allowed.stderr  # merged as asked, and said to be incomplete
+    assert "(incomplete)" in allowed.stdout and "the merged run is incomplete" in allowed.stderr
     info = json.loads((tmp_path / "m" / "run.json").read_text())
     assert info["complete"] is False and info["cases_done"] == info["cases_planned"] - 1
     assert run_cli("merge", str(tmp_path / "n"), str(tmp_path)).stderr.startswith("ocsuite: error: SHARD_DIR:")
