@@ -467,7 +467,7 @@ def cmd_merge(args: argparse.Namespace) -> int:
     state += f"; shard {', '.join(missing)} missing" if missing else ""
     print(f"{store.dir}: {info['cases_done']} of {_count(info['cases_planned'], 'case')} from "
           f"{_count(len(args.shards), 'shard')} ({state}); report {report}")
-    if not info["complete"]:  # an incomplete merge, asked for, still does not end as done
+    if info["cases_done"] < info["cases_planned"]:  # an incomplete merge, asked for, still does not end as done
         print(f"ocsuite: the merged run is incomplete: {info['cases_done']} of {info['cases_planned']} cases have a row",
               file=sys.stderr)
         return INCOMPLETE

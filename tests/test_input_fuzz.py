@@ -53,7 +53,7 @@ def _value(value) -> str:
         return value.isoformat()
     if isinstance(value, list):
         return "[" + ", ".join(_value(v) for v in value) + "]"
-    return "{" + ", ".join(f"{_string(k)} = {_value(v)}" for k, v in value.items()) + "}"
+    return "{" + ", ".join(f"{_string(k)} = {_value(v)}" for k, v in value.items() if v is not None) + "}"  # TOML has no null
 
 
 def to_toml(doc: dict) -> str:
