@@ -1,4 +1,4 @@
-"""Seed 001: the accommodation model, the nearest-implementable QP, the region and the cones."""
+"""Goswami and Peshkin (1999): the accommodation model, the nearest-implementable QP, the region and the cones."""
 
 import math
 

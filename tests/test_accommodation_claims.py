@@ -1,4 +1,4 @@
-"""Seed 001's claims: each rule says "yes" on rows (or a model) that satisfy it and "no" on
+"""Goswami and Peshkin (1999), the claims: each rule says "yes" on rows (or a model) that satisfy it and "no" on
 ones built to break it; the model-only claims break when the model function they call does."""
 
 import math

@@ -1,4 +1,4 @@
-"""Seed 002: LuGre friction, the displacement table and the impulse controllers."""
+"""van Duin et al.: LuGre friction, the displacement table and the impulse controllers."""
 
 import dataclasses
 import math
