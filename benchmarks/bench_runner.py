@@ -47,11 +47,11 @@ import time  # noqa: E402
 import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from ocsuite import solvers  # noqa: E402
-from ocsuite.benchmarks.records import Case  # noqa: E402
-from ocsuite.benchmarks.runner import c_output_to, run_local  # noqa: E402
-from ocsuite.benchmarks.store import Instances, RunStore  # noqa: E402
-from ocsuite.benchmarks.suite import Selection, case_id, plan_problem_files  # noqa: E402
+from ocsuite import registry  # noqa: E402
+from ocsuite.benchmarks.running.records import Case  # noqa: E402
+from ocsuite.benchmarks.running.runner import c_output_to, run_local  # noqa: E402
+from ocsuite.benchmarks.running.store import Instances, RunStore  # noqa: E402
+from ocsuite.benchmarks.running.suite import Selection, case_id, plan_problem_files  # noqa: E402
 from ocsuite.problems import get_problem  # noqa: E402
 from ocsuite.problems.instances import bundled_file, load_instance_file  # noqa: E402
 
@@ -85,7 +85,7 @@ def suite_times(plan, tmp: Path) -> tuple[Times, Iterations]:
 def direct_times(plan, backend_name: str, repeats: int) -> tuple[Times, Iterations]:
     """The same solver called in a tight loop, in the suite's order and with its policy: one
     build and warm-up per formulation, an untimed solve per case if warm-started."""
-    backend = solvers.get_backend(backend_name)
+    backend = registry.get_backend(backend_name)
     instances = Instances(plan.sources)
     built: dict[str, object] = {}
     times: Times = {}

@@ -18,7 +18,7 @@ import threading
 from dataclasses import replace
 from pathlib import Path
 
-from ocsuite.problems.errors import InputError, one_line
+from ocsuite.errors import InputError, one_line
 from ocsuite.problems.instances import LIMITED, Limits, using_limits
 
 DEFAULT_RESULTS = Path("results") / "runs"
@@ -129,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    from ocsuite import solvers
+    from ocsuite import registry
     from ocsuite.problems import get_problem, problem_names
     from ocsuite.problems.instances import bundled_instance_files, load_instance_file
 
@@ -152,21 +152,21 @@ def cmd_list(args: argparse.Namespace) -> int:
     for name, error in sorted(broken_problems().items()):
         print(f"  {name}: unavailable ({error})")
     print("backends:")
-    for name, backend in sorted(solvers.backends().items()):
+    for name, backend in sorted(registry.backends().items()):
         hint = "" if backend.available() else backend.install_hint()
         state = "available" if backend.available() else f"not installed{f' ({hint})' if hint else ''}"
         print(f"  {name:22s} kinds={','.join(backend.kinds):10s} {state}")
-    for name, error in sorted(solvers.broken_families().items()):
+    for name, error in sorted(registry.broken_families().items()):
         print(f"  {name}: unavailable ({error})")
     print("smoothers:")
-    for name, smoother in sorted(solvers.smoother_registry().items()):
+    for name, smoother in sorted(registry.smoother_registry().items()):
         print(f"  {name:22s} {'available' if smoother.available() else 'not installed'}")
     return 0
 
 
 def _list_suites() -> int:
     """The bundled suites: name, case count with the backends installed here, description."""
-    from ocsuite.benchmarks.suite import SUITE_DIR, Selection, plan_suite
+    from ocsuite.benchmarks.running.suite import SUITE_DIR, Selection, plan_suite
     from ocsuite.problems.instances import read_toml
 
     print("bundled suites (cases with the backends installed here):")
@@ -195,10 +195,10 @@ INCOMPLETE = 3  # exit status of a run that stopped before every planned case ha
 
 
 def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
-    from ocsuite.benchmarks import environment
-    from ocsuite.benchmarks.runner import (Interrupted, configure_log, deferred_signals, interruptible, log, set_last_words,
+    from ocsuite.benchmarks.reporting import environment
+    from ocsuite.benchmarks.running.runner import (Interrupted, configure_log, deferred_signals, interruptible, log, set_last_words,
                                            start_worker_server)
-    from ocsuite.benchmarks.store import WriteFailed
+    from ocsuite.benchmarks.running.store import WriteFailed
 
     if args.jobs < 1:
         raise InputError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
@@ -320,7 +320,7 @@ def _interrupted(args: argparse.Namespace, store, signum: int) -> int:
 
 def _append_history_when_complete(store) -> None:
     """A complete, unsliced run of a suite that keeps history joins the history table."""
-    from ocsuite.benchmarks.history import append_history
+    from ocsuite.benchmarks.comparing.history import append_history
 
     info = store.run_info()
     if info.get("history") and not info.get("shard") and info.get("complete"):
@@ -329,7 +329,7 @@ def _append_history_when_complete(store) -> None:
 
 def _resume_plan(args: argparse.Namespace, argv: list[str]):
     """Check the arguments and the run directory now; reopen it once the executor is up."""
-    from ocsuite.benchmarks.store import RunStore
+    from ocsuite.benchmarks.running.store import RunStore
 
     given = [flag for flag, value in (("--suite", args.suite), ("--problem-file", args.problem_file), ("--out", args.out),
                                       ("--problem", args.problem), ("--instance", args.instance), ("--backend", args.backend),
@@ -361,10 +361,10 @@ def _resume_plan(args: argparse.Namespace, argv: list[str]):
 
 def _new_plan(args: argparse.Namespace, argv: list[str]):
     """Plan the cases now (bad input stops here); write the run directory once the executor is up."""
-    from ocsuite import solvers
-    from ocsuite.benchmarks import environment
-    from ocsuite.benchmarks.store import RunStore
-    from ocsuite.benchmarks.suite import DEFAULT_SUITE, Selection, plan_problem_files, plan_suite
+    from ocsuite import registry
+    from ocsuite.benchmarks.reporting import environment
+    from ocsuite.benchmarks.running.store import RunStore
+    from ocsuite.benchmarks.running.suite import DEFAULT_SUITE, Selection, plan_problem_files, plan_suite
 
     if args.suite and args.problem_file:
         raise InputError("--problem-file: expected either --suite or --problem-file, not both")
@@ -377,14 +377,14 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
         raise InputError("--suite: expected a suite name or a .toml path")
     plan = (plan_problem_files(args.problem_file, sel) if args.problem_file
             else plan_suite(args.suite or DEFAULT_SUITE, sel))
-    from ocsuite.benchmarks.records import plan_fingerprint
+    from ocsuite.benchmarks.running.records import plan_fingerprint
 
     full_plan = (plan_fingerprint(plan.cases), len(plan.cases))  # what merge checks the shards against
     shard = _shard(args.shard)
     if args.shard_costs is not None and shard is None:
         raise InputError("--shard-costs: expected --shard K/N with it")
     if shard is not None:
-        from ocsuite.benchmarks.suite import shard_cases
+        from ocsuite.benchmarks.running.suite import shard_cases
 
         costs = _case_costs(args.shard_costs) if args.shard_costs is not None else None
         plan.cases = shard_cases(plan.cases, *shard, costs=costs)
@@ -398,7 +398,7 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
         cases = [replace(c, run_id=run_id, executor=args.executor, workers=workers) for c in plan.cases]
         info = environment.describe(run_id, ["ocsuite", *argv], plan.suite, plan.fingerprint(), args.executor, workers)
         info["threads"] = environment.pin_threads()
-        info["plugins"] = solvers.plugins()
+        info["plugins"] = registry.plugins()
         info["shard"] = args.shard
         info["plan_hash"], info["plan_cases"] = full_plan
         if args.shard_costs is not None:
@@ -416,12 +416,12 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
 def _executor(args: argparse.Namespace):
     """``(workers, execute)`` for the chosen executor; ``execute(cases, store, instances, plugins, progress)``."""
     if args.executor == "local":
-        from ocsuite.benchmarks.runner import run_local
+        from ocsuite.benchmarks.running.runner import run_local
 
         yield args.jobs, lambda cases, store, instances, plugins, progress: run_local(
             cases, store, instances, jobs=args.jobs, plugins=plugins, progress=progress)
         return
-    from ocsuite.benchmarks import dask_executor
+    from ocsuite.benchmarks.running import dask_executor
 
     with contextlib.ExitStack() as stack:
         try:
@@ -434,7 +434,7 @@ def _executor(args: argparse.Namespace):
 
 def _case_costs(run_dir: Path) -> dict[str, float]:
     """case id -> wall time of that case in an earlier run (for balancing shards)."""
-    from ocsuite.benchmarks.store import load_results
+    from ocsuite.benchmarks.running.store import load_results
 
     frame, _ = load_results(run_dir)
     times = frame[["case_id", "wall_time_s"]].dropna()
@@ -456,7 +456,7 @@ def _shard(value: str | None) -> tuple[int, int] | None:
 def cmd_merge(args: argparse.Namespace) -> int:
     """Merge the shards' run directories into OUT (missing or empty), then report it."""
     from ocsuite.benchmarks.report import write_report
-    from ocsuite.benchmarks.store import merge_runs
+    from ocsuite.benchmarks.running.store import merge_runs
 
     store = merge_runs(args.out, args.shards, allow_incomplete=args.allow_incomplete)
     _append_history_when_complete(store)
@@ -479,8 +479,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     a new file, or one an earlier ``ocsuite compare`` wrote (its first line ``# Comparison: ``),
     which is replaced, as a user re-running a comparison expects; a directory, a file in no
     directory or any other existing file is refused before anything is compared."""
-    from ocsuite.benchmarks.compare import CHECKS, Thresholds, compare, render
-    from ocsuite.benchmarks.store import check_compare_out, write_text_atomic
+    from ocsuite.benchmarks.comparing.compare import CHECKS, Thresholds, compare, render
+    from ocsuite.benchmarks.running.store import check_compare_out, write_text_atomic
 
     fail_on = tuple(n.strip() for n in args.fail_on.split(","))
     for name in fail_on:
@@ -509,7 +509,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from ocsuite.benchmarks.report import write_report
-    from ocsuite.benchmarks.store import load_run
+    from ocsuite.benchmarks.running.store import load_run
 
     path = write_report(args.run_dir, args.out, base=args.compare)
     run = load_run(args.run_dir)
@@ -517,7 +517,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     successful = int(frame["success"].sum())
     share = f" ({100 * successful / len(frame):.1f}%)" if len(frame) else ""
     left_out = f"; {_count(run.left_out, 'bad line')} of rows.jsonl left out" if run.left_out else ""
-    from ocsuite.benchmarks.claims import scope_summary
+    from ocsuite.benchmarks.reporting.claims import scope_summary
 
     claims = pd.read_csv(path.parent / "tables" / "claims.csv", keep_default_na=False)
     tables = path.parent / "tables"
@@ -530,7 +530,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_history(args: argparse.Namespace) -> int:
-    from ocsuite.benchmarks.history import change_rows, changes, load_history, since
+    from ocsuite.benchmarks.comparing.history import change_rows, changes, load_history, since
 
     if not args.history.is_file():
         raise InputError(f"--history: {args.history}: no such history table (a complete run of a suite with "

@@ -26,21 +26,22 @@ from pathlib import Path
 import pandas as pd
 from tqdm import tqdm
 
-from ocsuite.benchmarks import document
-from ocsuite.benchmarks.aggregates import aggregate_table, performance_profiles
-from ocsuite.benchmarks.claims import scope_summary
-from ocsuite.benchmarks.dashboard import dashboard_data
-from ocsuite.benchmarks.document import Figure, Heading, Table, Text
-from ocsuite.benchmarks.document import fmt as _fmt
-from ocsuite.benchmarks.environment import pin_rows
-from ocsuite.benchmarks.figures import (PROFILE_TAUS, cached_figures, commit_label, convergence_figures, file_digest,
-                                        frame_digest, performance_profile, trend)
-from ocsuite.benchmarks.history import change_blocks, read_history
-from ocsuite.benchmarks.limitations import limitations_table
-from ocsuite.benchmarks.store import REPORT_MARKER, RunStore, check_report_dir, load_results, mark_report_dir
-from ocsuite.problems import cache, get_problem, problem_names
-from ocsuite.problems.errors import InputError
-from ocsuite.solvers.base import STATUSES, SUCCESS_STATUSES
+from ocsuite.benchmarks.reporting import document
+from ocsuite.benchmarks.reporting.aggregates import aggregate_table, performance_profiles
+from ocsuite.benchmarks.reporting.claims import scope_summary
+from ocsuite.benchmarks.reporting.dashboard import dashboard_data
+from ocsuite.benchmarks.reporting.document import Figure, Heading, Table, Text
+from ocsuite.benchmarks.reporting.document import fmt as _fmt
+from ocsuite.benchmarks.reporting.environment import pin_rows
+from ocsuite.benchmarks.reporting.figures import PROFILE_TAUS, commit_label, convergence_figures, performance_profile, trend
+from ocsuite.plotting import cached_figures, file_digest, frame_digest
+from ocsuite.benchmarks.comparing.history import change_blocks, read_history
+from ocsuite.benchmarks.reporting.limitations import limitations_table
+from ocsuite.benchmarks.running.store import REPORT_MARKER, RunStore, check_report_dir, load_results, mark_report_dir
+from ocsuite import cache
+from ocsuite.problems import get_problem, problem_names
+from ocsuite.errors import InputError
+from ocsuite.backend import STATUSES, SUCCESS_STATUSES
 
 
 def _count(n: int, noun: str) -> str:
@@ -122,7 +123,7 @@ def history_blocks(history: pd.DataFrame, trends: dict[str, list]) -> list:
 
 
 def compare_blocks(base_dir: Path, run_dir: Path) -> list:
-    from ocsuite.benchmarks.compare import Thresholds, compare, summary_blocks
+    from ocsuite.benchmarks.comparing.compare import Thresholds, compare, summary_blocks
 
     return [Heading(2, f"Comparison with {Path(base_dir).name}"),
             *summary_blocks(compare(base_dir, run_dir, Thresholds()), Thresholds(), level=3)]
@@ -130,7 +131,7 @@ def compare_blocks(base_dir: Path, run_dir: Path) -> list:
 
 def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFrame | None,
               trends: dict, base_dir: Path | None, run_dir: Path) -> list:
-    from ocsuite.benchmarks.claims import claims_tables, scope_summary
+    from ocsuite.benchmarks.reporting.claims import claims_tables, scope_summary
     from ocsuite.problems.configuration import configuration_rows
 
     blocks = [Heading(1, f"Run {info.get('run_id', '?')}: suite {info.get('suite', '?')}"),

@@ -14,34 +14,35 @@ if __name__ != "ocsuite.problems":  # the folder is a part of ocsuite, not a pac
 
 from functools import lru_cache
 
-from ocsuite.problems.errors import InputError
+from ocsuite.errors import InputError
 
 ENTRY_POINT_GROUP = "ocsuite.problems"
 
 
 @lru_cache(maxsize=1)
 def _registry() -> dict:
-    from ocsuite.problems.base import Problem
-
-    from ocsuite import load_entry_points
-
-    from ocsuite import mark_broken
+    from ocsuite.problems.base import Problem, check_problem_members
+    from ocsuite.registry import load_entry_points, mark_broken, record_provider
 
     found: dict[str, Problem] = {}
-    for where, problem in load_entry_points(ENTRY_POINT_GROUP):
+    for where, problem, source in load_entry_points(ENTRY_POINT_GROUP):
         name = where.split(":", 1)[1].split(" ", 1)[0]
         if not isinstance(problem, Problem):
-            mark_broken(ENTRY_POINT_GROUP, name, f"entry point {where}: expected a Problem object")
+            mark_broken(ENTRY_POINT_GROUP, name, f"entry point {where} ({source}): expected a Problem object, "
+                                                 f"got {type(problem).__name__}")
+        elif missing := check_problem_members(problem):
+            mark_broken(ENTRY_POINT_GROUP, name, f"entry point {where} ({source}): {missing[0]}")
         elif problem.name in found and found[problem.name] is not problem:
-            mark_broken(ENTRY_POINT_GROUP, name, f"entry point {where}: problem name {problem.name!r} is registered twice")
+            mark_broken(ENTRY_POINT_GROUP, name, f"entry point {where} ({source}): problem name {problem.name!r} is registered twice")
         else:
             found[problem.name] = problem
+            record_provider(ENTRY_POINT_GROUP, problem.name, source)
     return dict(sorted(found.items()))
 
 
 def broken_problems() -> dict[str, str]:
     """Entry points of ``ocsuite.problems`` that could not be used, with why."""
-    from ocsuite import broken_entry_points
+    from ocsuite.registry import broken_entry_points
 
     _registry()
     return broken_entry_points(ENTRY_POINT_GROUP)

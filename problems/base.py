@@ -9,71 +9,66 @@ formulation kinds it is, and any backend of a matching kind can solve it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import abc
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, Literal, get_args
 
-from ocsuite.problems.formulation import SampledTrajectory, Verification
+from ocsuite.claims import Claim
+from ocsuite.formulation import Formulation, FormulationData, SampledTrajectory, Verification
 from ocsuite.problems.instances import Instance
 
 if TYPE_CHECKING:
     import pandas as pd
 
+#: What a problem's answer hands the smoothers.
+MotionKind = Literal["point-to-point", "path", "none"]
+MOTION_KINDS: tuple[str, ...] = get_args(MotionKind)
+#: Which objective is better.
+Sense = Literal["min", "max"]
 
-#: What a claims-table row asks. ``paper``: the paper's sentence on the paper's case, as
-#: close to its wording as the text allows. ``robustness``: the same claim over perturbed
-#: draws, other steps or other points (the suite's question, not the paper's).
-#: ``mechanism``: an ablation asking whether the stated cause produces the effect.
-SCOPES = ("paper", "robustness", "mechanism")
-
-
-@dataclass(frozen=True)
-class Sensitivity:
-    """A claim's verdict under one alternative of one choice the paper does not print
-    (the suite's default is one of the alternatives, marked ``default``)."""
-
-    choice: str         # what the paper leaves open, e.g. "when d1 is read"
-    alternative: str    # this value of it, e.g. "one impulse period after the pulse"
-    suite_value: str    # what the claim's check measures under it
-    reproduced: bool | None  # None: the claim cannot be judged under it
-    default: bool = False
+#: class attributes every problem sets, with what each must be
+REQUIRED_ATTRIBUTES = {
+    "name": (str, "a non-empty string (the problem's name in rows and on the command line)"),
+    "formulation_version": (int, "an int, bumped when the model, a formulation or the verification changes"),
+    "motion_kind": (str, f"one of {', '.join(MOTION_KINDS)}"),
+    "schema": (dict, "the JSON schema of the problem's instance file (a dict)"),
+    "package_dir": (Path, "a pathlib.Path: the folder of the bundled instance files"),
+}
 
 
-@dataclass(frozen=True)
-class Claim:
-    """A claim of a paper that the suite checks against a run's rows.
-
-    ``check(frame)`` returns (the suite's value as text, whether the rule holds), or None
-    when the run has no rows for it. ``cause()`` is shown beside a "no": it says "cause"
-    only when an experiment removed the cause in a model variant and the claim then held,
-    otherwise what was measured and "cause not established". ``sensitivity(frame)`` lists
-    the verdict under each alternative of each unprinted choice the verdict depends on
-    (the claims' sensitivity table)."""
-
-    key: str
-    paper: str       # which paper and where
-    statement: str
-    paper_value: str
-    rule: str        # when the suite's value counts as reproducing it
-    check: Callable[[pd.DataFrame], tuple[str, bool] | None]  # None: no rows for it in this run
-    cause: Callable[[], str] | None = None
-    scope: str = "paper"  # one of SCOPES
-    sensitivity: Callable[[pd.DataFrame], list[Sensitivity]] | None = None
-
-    def __post_init__(self) -> None:
-        if self.scope not in SCOPES:
-            raise ValueError(f"claim {self.key}: scope: expected one of {', '.join(SCOPES)}, got {self.scope!r}")
+def check_problem_members(problem: "Problem") -> list[str]:
+    """What a problem lacks, one line each naming the member (empty: it can be registered).
+    Abstract methods are refused earlier, when the object is made."""
+    out = []
+    for member, (kind, expected) in REQUIRED_ATTRIBUTES.items():
+        value = getattr(problem, member, None)
+        if not isinstance(value, kind) or (kind is str and not value) or isinstance(value, bool):
+            out.append(f"member {member}: expected {expected}, got {'nothing' if value is None else repr(value)[:60]}")
+    if isinstance(getattr(problem, "motion_kind", None), str) and problem.motion_kind not in MOTION_KINDS:
+        out.append(f"member motion_kind: expected one of {', '.join(MOTION_KINDS)}, got {problem.motion_kind!r}")
+    if getattr(problem, "smooths", "answer") not in ("answer", "reference"):
+        out.append(f"member smooths: expected 'answer' or 'reference', got {problem.smooths!r}")
+    return out
 
 
-class Problem:
-    """One paper problem. Subclasses set the class attributes and implement the methods
-    above the line; the hooks below it are optional."""
+class Problem(abc.ABC):
+    """One paper problem. Subclasses set the class attributes and implement the abstract
+    methods (above the line); the hooks below it are optional. Making an object of a
+    subclass that lacks an abstract method fails (``TypeError`` naming it), and
+    registration refuses one whose class attributes are missing or of the wrong type
+    (:func:`check_problem_members`), in one line naming the entry point and the member.
+
+    The contract a formulation keeps (the ``ocp`` stage layout, the explicit-gap rule,
+    equality flags, ``p`` a CasADi symbol) is in :mod:`ocsuite.formulation` and checked
+    when the harness builds it (:func:`ocsuite.formulation.check_formulation`); the
+    verification tolerances are the instance file's ``tolerances`` table
+    (:attr:`tolerances_key`), which a settings profile scales."""
 
     name: ClassVar[str]
     #: bumped when the model, a formulation or the verification changes (rows carry a hash of it)
     formulation_version: ClassVar[int]
     #: what the smoothers receive: "point-to-point", "path" or "none"
-    motion_kind: ClassVar[str]
+    motion_kind: ClassVar[MotionKind]
     #: JSON schema of the problem's instance file
     schema: ClassVar[dict]
     #: bundled instance files, paths relative to ``package_dir``
@@ -88,36 +83,62 @@ class Problem:
     #: the bundled instance a quick conformance check solves (default: the first one)
     smoke_instance: ClassVar[str | None] = None
 
+    #: the key of the instance file's table of verification tolerances (numbers a settings
+    #: profile scales: ``high_accuracy`` judges at the file's values, a solver's ``default``
+    #: at what its defaults promise); an instance without that table is refused at run time
+    tolerances_key: ClassVar[str] = "tolerances"
+
+    @abc.abstractmethod
     def expand(self, doc: dict, source: str) -> list[Instance]:
-        """The concrete instances of a validated instance file."""
-        raise NotImplementedError
+        """The concrete instances of a validated instance file.
 
+        ``doc`` is the parsed TOML file (already checked against :attr:`schema`), ``source``
+        how rows name the file. Each :class:`~ocsuite.problems.instances.Instance` carries
+        the problem's name, a unique instance name and its data (with the
+        :attr:`tolerances_key` table). Example: a grid file expands to one instance per
+        point, ``Instance("my_problem", "grid/x=0.1", {...}, source)``."""
+
+    @abc.abstractmethod
     def formulations(self, instance: Instance) -> tuple[str, ...]:
-        raise NotImplementedError
+        """The names of the formulations an instance is solved as (``("transcription",)``)."""
 
+    @abc.abstractmethod
     def formulation_kinds(self, formulation: str) -> frozenset[str]:
-        """The formulation kinds (``nlp``, ``qp``, ...) a formulation is; backends match on them."""
-        raise NotImplementedError
+        """The formulation kinds a formulation is (some of
+        :data:`ocsuite.formulation.FORMULATION_KINDS`: ``nlp``, ``ocp``, ``qp``, ...); a
+        backend solves it when one of its ``kinds`` is among them. Example:
+        ``frozenset({"ocp"})`` for a stage-ordered NLP."""
 
+    @abc.abstractmethod
     def formulation_key(self, instance: Instance, formulation: str) -> str:
-        """Equal keys share one built solver (a parametric formulation serves many instances)."""
-        raise NotImplementedError
+        """Equal keys share one built solver: a parametric formulation whose instances differ
+        only in ``data`` returns the same key for all of them (``"eq10/n=36"``)."""
 
-    def objective_sense(self, instance: Instance) -> str:
-        """``min`` or ``max``: which objective is better."""
-        raise NotImplementedError
+    @abc.abstractmethod
+    def objective_sense(self, instance: Instance) -> Sense:
+        """``"min"`` or ``"max"``: which objective is better (the report ranks by it)."""
 
-    def build(self, instance: Instance, formulation: str) -> Any:
-        """The formulation handed to a backend (see :mod:`ocsuite.problems.formulation`)."""
-        raise NotImplementedError
+    @abc.abstractmethod
+    def build(self, instance: Instance, formulation: str) -> Formulation:
+        """The formulation handed to a backend: one of the dataclasses of
+        :mod:`ocsuite.formulation` (:class:`~ocsuite.formulation.NLP`, ``QP``, ...), whose
+        ``kind`` is one of :meth:`formulation_kinds`. Built once per key; the harness checks
+        it (:func:`ocsuite.formulation.check_formulation`) and refuses one that breaks the
+        contract of its kind, naming the rule."""
 
-    def data(self, instance: Instance, formulation: str, reference: SampledTrajectory | None = None) -> Any:
-        """What one solve of the built formulation takes for this instance."""
-        raise NotImplementedError
+    @abc.abstractmethod
+    def data(self, instance: Instance, formulation: str, reference: SampledTrajectory | None = None) -> FormulationData:
+        """What one solve of the built formulation takes for this instance (for an NLP its
+        parameter values and start point, :class:`~ocsuite.formulation.NLPData`).
+        ``reference`` is the smoothed reference when :attr:`smooths` is ``"reference"``."""
 
-    def verify(self, instance: Instance, formulation: str, x, data: Any = None) -> Verification:
-        """The problem's own check of an answer, by its model (never the solver's word)."""
-        raise NotImplementedError
+    @abc.abstractmethod
+    def verify(self, instance: Instance, formulation: str, x, data: FormulationData | None = None) -> Verification:
+        """The problem's own check of an answer ``x``, by its model, never the solver's word:
+        :class:`~ocsuite.formulation.Verification` (verified at the instance's tolerances,
+        the objective recomputed, the largest residual, metrics and artifacts). The
+        instance's :attr:`tolerances_key` table is already scaled by the settings profile.
+        A wrong answer must come back ``verified=False``."""
 
     # -- optional hooks -------------------------------------------------------------------------
     def motion(self, instance: Instance, formulation: str, x) -> Any | None:
@@ -136,11 +157,14 @@ class Problem:
         return frame
 
     def report_blocks(self, frame: pd.DataFrame) -> list:
-        """The problem's own report tables (:mod:`ocsuite.benchmarks.document` blocks)."""
+        """The problem's own report sections: :mod:`ocsuite.document` blocks (headings,
+        paragraphs, tables) computed from the run's rows of this problem."""
         return []
 
     def figures(self, frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> list[tuple[str, Path]]:
-        """The paper's figures drawn from a run: (title, PNG path) pairs."""
+        """The paper's figures drawn from a run: (title, PNG path) pairs, written into
+        ``out_dir`` (helpers in :mod:`ocsuite.plotting`; a row's arrays from
+        :func:`ocsuite.plotting.load_artifacts`)."""
         return []
 
     def claims(self) -> list[Claim]:
@@ -148,7 +172,7 @@ class Problem:
         return []
 
     def known_limitations_file(self) -> Path | None:
-        """A TOML file of known causes of failed rows (see :mod:`ocsuite.benchmarks.limitations`)."""
+        """A TOML file of known causes of failed rows (the format: ``docs/file-formats.md``)."""
         path = self.package_dir / "known_limitations.toml"
         return path if path.is_file() else None
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ocsuite.problems.errors import InputError
+from ocsuite.errors import InputError
 from ocsuite.problems.instances import read_toml, validate
 
 SOURCES = ("printed", "choice")

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable, Iterator
 
-from ocsuite.problems.errors import InputError
+from ocsuite.errors import InputError
 
 if TYPE_CHECKING:
     import jsonschema

@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from ocsuite.solvers.base import SUCCESS_STATUSES, Convergence, NLPBackend, Profile, SolveResult
+from ocsuite.backend import SUCCESS_STATUSES, Convergence, NLPBackend, Profile, SolveResult
 
 _QUIET_QPOASES = {"printLevel": "none", "error_on_fail": False}
 # the exact Lagrange Hessian is indefinite away from the optimum on these problems
@@ -289,3 +289,18 @@ BACKENDS = [
     CasadiNLPBackend("fatrop", kinds=("ocp",)),
     CasadiNLPBackend("sqpmethod", name="sqpmethod-hpipm", kinds=("ocp",)),
 ]
+
+# each backend's colour in every figure of every report: an entry of ocsuite.plotting.PALETTE
+# that no other backend has, kept for good (a new backend takes an unused one)
+COLOURS = {
+    "casadi-bonmin": "#1f77b4",
+    "casadi-fatrop": "#ff7f0e",
+    "casadi-ipopt": "#2ca02c",
+    "casadi-qpoases": "#d62728",
+    "casadi-qrqp": "#9467bd",
+    "casadi-qrsqp": "#8c564b",
+    "casadi-sqpmethod": "#e377c2",
+    "casadi-sqpmethod-hpipm": "#7f7f7f",
+}
+for _backend in BACKENDS:
+    _backend.colour = COLOURS.get(_backend.name, "")

@@ -19,7 +19,7 @@ import importlib.util
 
 import numpy as np
 
-from ocsuite.solvers.base import Backend, Profile, SolveResult
+from ocsuite.backend import Backend, Profile, SolveResult
 
 # the qpsolvers solvers offered, each with the PyPI distribution that installs it (and its
 # import name: qpsolvers counts a solver available when that module imports)
@@ -282,3 +282,24 @@ class HighsLPBackend(Backend):
 
 BACKENDS = ([QpsolversBackend(s) for s in QPSOLVERS]
             + [OsqpBackend(), CasadiConicBackend("qpoases"), CasadiConicBackend("qrqp"), LsqBackend(), HighsLPBackend()])
+
+# each backend's colour in every figure of every report: an entry of ocsuite.plotting.PALETTE
+# that no other backend has, kept for good (a new backend takes an unused one)
+COLOURS = {
+    "osqp": "#843c39",
+    "qpsolvers-clarabel": "#6b6ecf",
+    "qpsolvers-cvxopt": "#b5cf6b",
+    "qpsolvers-daqp": "#e7ba52",
+    "qpsolvers-ecos": "#d6616b",
+    "qpsolvers-highs": "#ce6dbd",
+    "qpsolvers-osqp": "#aec7e8",
+    "qpsolvers-piqp": "#ffbb78",
+    "qpsolvers-proxqp": "#98df8a",
+    "qpsolvers-qpalm": "#ff9896",
+    "qpsolvers-quadprog": "#c5b0d5",
+    "qpsolvers-scs": "#c49c94",
+    "scipy-highs": "#f7b6d2",
+    "scipy-lsq": "#c7c7c7",
+}
+for _backend in BACKENDS:
+    _backend.colour = COLOURS.get(_backend.name, "")

@@ -11,7 +11,7 @@ import warnings
 
 import numpy as np
 
-from ocsuite.solvers.base import NLPBackend, Profile, SolveResult
+from ocsuite.backend import NLPBackend, Profile, SolveResult
 
 # settings profile -> options per method and the verification tolerance (a factor on the
 # instance file's): the one place options are mapped
@@ -105,3 +105,12 @@ class ScipyNLPBackend(NLPBackend):
 
 
 BACKENDS = [ScipyNLPBackend(m) for m in ("slsqp", "trust-constr")]
+
+# each backend's colour in every figure of every report: an entry of ocsuite.plotting.PALETTE
+# that no other backend has, kept for good (a new backend takes an unused one)
+COLOURS = {
+    "scipy-slsqp": "#dbdb8d",
+    "scipy-trust-constr": "#9edae5",
+}
+for _backend in BACKENDS:
+    _backend.colour = COLOURS.get(_backend.name, "")

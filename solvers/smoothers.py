@@ -18,23 +18,11 @@ retiming is repeated (at most four passes). Both sample at the motion's ``sample
 
 from __future__ import annotations
 
-import importlib.util
 
 import numpy as np
 
-from ocsuite.problems.formulation import PathMotion, PointToPoint, SampledTrajectory
-
-
-class Smoother:
-    name: str = ""
-    kinds: tuple[str, ...] = ()
-    packages: tuple[str, ...] = ()
-
-    def available(self) -> bool:
-        return all(importlib.util.find_spec(p) is not None for p in self.packages)
-
-    def smooth(self, motion) -> SampledTrajectory | None:  # pragma: no cover
-        raise NotImplementedError
+from ocsuite.backend import Smoother
+from ocsuite.formulation import PathMotion, PointToPoint, SampledTrajectory
 
 
 class NoSmoother(Smoother):

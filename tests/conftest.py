@@ -18,7 +18,7 @@ def run_cli(*args: str, plugins: str = "", cwd: Path | None = None, timeout: flo
 
 @pytest.fixture(autouse=True, scope="session")
 def _own_cache(tmp_path_factory):
-    """The suite's own disk cache (``ocsuite.problems.cache``): nothing read from the user's."""
+    """The suite's own disk cache (``ocsuite.cache``): nothing read from the user's."""
     os.environ["OCSUITE_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
 
 

@@ -6,7 +6,7 @@ import ctypes
 import time
 from pathlib import Path
 
-from ocsuite.solvers.base import Backend
+from ocsuite.backend import Backend
 from ocsuite.solvers.casadi_nlp import CasadiNLPBackend
 
 

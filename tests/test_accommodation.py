@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ocsuite import solvers
+from ocsuite import registry
 from ocsuite.benchmarks.cli import main
 from ocsuite.problems.accommodation import model as ac
 from ocsuite.problems.accommodation import region as ar
@@ -115,7 +115,7 @@ def targets():
 def qp_rows(instance, backends):
     rows = {}
     for name in backends:
-        backend = solvers.get_backend(name)
+        backend = registry.get_backend(name)
         if not backend.available():
             continue
         try:
@@ -129,7 +129,7 @@ def qp_rows(instance, backends):
     return rows
 
 
-QP_BACKENDS = sorted(n for n, b in solvers.backends().items() if set(b.kinds) & {"qp", "least-squares"})
+QP_BACKENDS = sorted(n for n, b in registry.backends().items() if set(b.kinds) & {"qp", "least-squares"})
 
 
 def test_eq20_is_implementable_exactly_by_every_successful_backend(targets):
@@ -153,7 +153,7 @@ def test_successful_backends_agree_on_the_optimal_residual(targets, name):
 
 def test_kkt_check_catches_a_wrong_answer(targets):
     inst = targets["eq19-gamma-12"]
-    result = solvers.get_backend("scipy-lsq").build(ia.build(inst, "nearest"), "default").solve(None)
+    result = registry.get_backend("scipy-lsq").build(ia.build(inst, "nearest"), "default").solve(None)
     good = ia.verify(inst, "nearest", result.x)
     assert good.verified
     perturbed = result.x + 0.01
@@ -174,7 +174,7 @@ def test_range_limits_hold_and_cost_residual(targets):
                                            ("paper-eq20-range-limited-inside", True)])
 def test_range_limited_scale_of_eq20(targets, name, inside):
     inst = targets[name]
-    result = solvers.get_backend("scipy-lsq").build(ia.build(inst, "nearest"), "default").solve(None)
+    result = registry.get_backend("scipy-lsq").build(ia.build(inst, "nearest"), "default").solve(None)
     m = ia.verify(inst, "nearest", result.x).metrics
     # the largest arm of eq. 20's network (a_231 = 2 x 3.1788) fixes the largest scale
     assert m["scale_limit_closed_form"] == pytest.approx(inst.data["damper_upper_bound"] / 6.357691, rel=1e-6)
@@ -186,11 +186,11 @@ def test_range_limited_scale_of_eq20(targets, name, inside):
 
 def test_damper_schedule_smoothed_with_ruckig(targets):
     inst = targets["peg-insertion-schedule"]
-    result = solvers.get_backend("scipy-lsq").build(ia.build(inst, "nearest"), "default").solve(None)
+    result = registry.get_backend("scipy-lsq").build(ia.build(inst, "nearest"), "default").solve(None)
     check = ia.verify(inst, "nearest", result.x)
     assert check.verified and check.metrics["points"] == 41
     motion = ia.motion(inst, "nearest", result.x)
-    trajectory = solvers.get_smoother("ruckig").smooth(motion)
+    trajectory = registry.get_smoother("ruckig").smooth(motion)
     scores = ia.score_motion(inst, "nearest", result.x, trajectory)
     assert scores["schedule_rate_ratio"] <= 1.0 + 1e-6
     assert np.allclose(trajectory.position[-1], motion.waypoints[-1], atol=1e-9)
@@ -203,7 +203,7 @@ def test_damper_schedule_smoothed_with_ruckig(targets):
 # -- region and cones ----------------------------------------------------------------------------
 def test_region_is_the_parallelogram_of_fig_10():
     inst = load_instance_file(bundled_file("accommodation_region.toml"))[0]
-    result = solvers.get_backend("scipy-highs").build(ar.build(inst, "lp"), "default").solve(None)
+    result = registry.get_backend("scipy-highs").build(ar.build(inst, "lp"), "default").solve(None)
     check = ar.verify(inst, "lp", result.x)
     m = check.metrics
     assert check.verified and m["region_points"] > 50

@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ocsuite.benchmarks.claims import claims_table
+from ocsuite.benchmarks.reporting.claims import claims_table
 from ocsuite.problems.accommodation import claims as gp
 from ocsuite.problems.accommodation import model as ac
 from ocsuite.problems.accommodation import region as ar
@@ -444,7 +444,7 @@ def test_basis_count_sensitivity_follows_the_reconstruction_tolerance(monkeypatc
 
 
 def test_the_sensitivity_table_carries_the_alternatives():
-    from ocsuite.benchmarks.claims import claims_tables
+    from ocsuite.benchmarks.reporting.claims import claims_tables
 
     claims, table = claims_tables(pd.DataFrame([dict(EQ20, metric_dominance_margin=0.0612)]))
     rows = table.frame[table.frame["claim"] == "gp-eq20-implementable"]
@@ -456,7 +456,7 @@ def test_the_sensitivity_table_carries_the_alternatives():
 
 # -- the sensitivity hook built in the test body (the module's hooks are built at import) --------------
 def test_a_hook_built_here_gives_one_record_per_alternative():
-    from ocsuite.problems.base import Sensitivity
+    from ocsuite.claims import Sensitivity
 
     answers = {"none": None, "numpy": ("n", np.bool_(True)), "zero": ("z", 0), "yes": ("y", True)}
 
@@ -481,7 +481,7 @@ def test_a_hook_built_here_gives_one_record_per_alternative():
 
 
 def test_a_hook_built_here_rejudges_eq20_record_by_record():
-    from ocsuite.problems.base import Sensitivity
+    from ocsuite.claims import Sensitivity
 
     hook = gp.sweep(gp.gp_eq20_implementable, ("error", "error_max", [("a", 1e-8), ("b", 1e-6)]), gp.JUDGED)
     frame = pd.DataFrame([dict(EQ20, metric_relative_error=5e-7)])
@@ -497,7 +497,7 @@ def test_a_hook_built_here_rejudges_eq20_record_by_record():
 
 
 def test_a_hook_built_here_lists_the_grids_of_the_frame():
-    from ocsuite.problems.base import Sensitivity
+    from ocsuite.claims import Sensitivity
 
     hook = gp.sweep(gp.gp_parallelogram, gp.GRID)
     both = pd.DataFrame([region_row("planar-coarse", parallelogram_mismatch=0.5), region_row()])
@@ -517,7 +517,7 @@ def _hook_choices(hook):
 def test_every_claims_hook_rebuilt_here_gives_the_same_records(key):
     import inspect
 
-    from ocsuite.problems.base import Sensitivity
+    from ocsuite.claims import Sensitivity
 
     claim, frame = CLAIMS[key], every_row()
     choices = _hook_choices(claim.sensitivity)

@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ocsuite.benchmarks.aggregates import aggregate_table, performance_profiles, shifted_geometric_mean
+from ocsuite.benchmarks.reporting.aggregates import aggregate_table, performance_profiles, shifted_geometric_mean
 
 
 def frame():

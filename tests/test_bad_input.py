@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from ocsuite.benchmarks.cli import main
-from ocsuite.problems.errors import InputError
+from ocsuite.errors import InputError
 from tests.conftest import BUNDLED, REPO, run_cli
 
 GOOD = BUNDLED.read_text()
@@ -179,7 +179,7 @@ def test_the_limits_are_options_of_run(capsys, tmp_path):
                   "instance[8].grid_mm: 25 instances, more than the limit of 10", "--max-instances N")
     check_refused(capsys, tmp_path, ["--max-points", "0"], "--max-points: expected a whole number >= 1, got 0")
     # raised, a file past the default limit plans
-    from ocsuite.benchmarks.suite import Selection, plan_problem_files
+    from ocsuite.benchmarks.running.suite import Selection, plan_problem_files
     from ocsuite.problems.instances import Limits, using_limits
 
     big = write(tmp_path, PLANNING.replace("point_count = 36\n", "point_count = 200000\n"), "big.toml")
@@ -190,7 +190,7 @@ def test_the_limits_are_options_of_run(capsys, tmp_path):
 
 
 def test_every_bundled_suite_plans_within_the_default_limits():
-    from ocsuite.benchmarks.suite import SUITE_DIR, Selection, plan_suite
+    from ocsuite.benchmarks.running.suite import SUITE_DIR, Selection, plan_suite
 
     for suite in sorted(SUITE_DIR.glob("*.toml")):
         assert plan_suite(str(suite), Selection()).cases
@@ -232,7 +232,7 @@ def test_read_only_out_directory(tmp_path):
 def test_a_suite_name_is_the_bundled_suite_whatever_the_current_directory_holds(tmp_path):
     """``--suite nightly`` in a folder that holds something named ``nightly`` is still the
     bundled suite; a name with a / or the .toml suffix is a path."""
-    from ocsuite.benchmarks.suite import SUITE_DIR, resolve_suite
+    from ocsuite.benchmarks.running.suite import SUITE_DIR, resolve_suite
 
     (tmp_path / "nightly").mkdir()
     (tmp_path / "smoke").write_text("not a suite")

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from ocsuite import solvers
+from ocsuite import registry
 from ocsuite.problems.cable_robot import slider_planning as sp
 from ocsuite.problems.cable_robot import stiffness_shaping as ss
 from ocsuite.problems.cable_robot.model import CableRobot
@@ -191,8 +191,8 @@ def every(trajectory, k):
                                                ("directional-upper-left-u45", "squared")])
 def test_stiffness_motion_scores_are_unchanged(instances, robot, name, formulation):
     inst = instances[name]
-    result = solvers.get_backend("casadi-ipopt").build(ss.build(inst, formulation), "default").solve(ss.data(inst, formulation))
-    trajectory = solvers.smoother_registry()["ruckig"].smooth(ss.motion(inst, formulation, result.x))
+    result = registry.get_backend("casadi-ipopt").build(ss.build(inst, formulation), "default").solve(ss.data(inst, formulation))
+    trajectory = registry.smoother_registry()["ruckig"].smooth(ss.motion(inst, formulation, result.x))
     positions, before = previous_stiffness_score(inst, trajectory)
     after = ss.score_motion(inst, formulation, result.x, trajectory)
     new, converged = robot.forward_path(trajectory.position, inst.data["point_mm"])
@@ -209,7 +209,7 @@ def planning():
     out = {}
     for name, formulation in (("circle-36", "rate-limited"), ("line-directional", "raw")):
         inst = plans[name]
-        built = solvers.get_backend("casadi-ipopt").build(sp.build(inst, formulation), "default")
+        built = registry.get_backend("casadi-ipopt").build(sp.build(inst, formulation), "default")
         out[name] = inst, formulation, built.solve(sp.data(inst, formulation)).x
     return out
 
@@ -230,7 +230,7 @@ def test_planning_verification_metrics_are_unchanged(planning, name):
 @pytest.mark.parametrize("smoother", ["ruckig", "toppra"])
 def test_planning_motion_scores_are_unchanged(planning, robot, smoother):
     inst, formulation, x = planning["circle-36"]
-    trajectory = every(solvers.smoother_registry()[smoother].smooth(sp.motion(inst, formulation, x)), 4)
+    trajectory = every(registry.smoother_registry()[smoother].smooth(sp.motion(inst, formulation, x)), 4)
     positions = previous_planning_positions(inst, trajectory)
     scores = sp.score_motion(inst, formulation, x, trajectory)
     new, converged = robot.forward_path(trajectory.position, sp.path_points(inst.data["path"], inst.data["point_count"])[0][0])

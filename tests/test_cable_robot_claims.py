@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ocsuite.benchmarks.claims import claims_table
+from ocsuite.benchmarks.reporting.claims import claims_table
 from ocsuite.problems.cable_robot.claims import PLANNING_CLAIMS, STIFFNESS_CLAIMS
 
 CLAIMS = {claim.key: claim for claim in STIFFNESS_CLAIMS + PLANNING_CLAIMS}
@@ -383,7 +383,7 @@ def test_a_choice_without_the_default_is_refused():
 
 
 def test_the_sensitivity_reaches_the_claims_tables():
-    from ocsuite.benchmarks.claims import claims_tables
+    from ocsuite.benchmarks.reporting.claims import claims_tables
 
     claims, table = claims_tables(pd.DataFrame(fig5(1.005)))
     claims, table = claims.frame.set_index("claim"), table.frame
@@ -397,7 +397,7 @@ def test_the_sensitivity_reaches_the_claims_tables():
 
 # -- the sensitivity hook built in the test body (the module's hooks are built at import) --------------
 def test_a_hook_built_here_rejudges_the_frame_record_by_record():
-    from ocsuite.problems.base import Sensitivity
+    from ocsuite.claims import Sensitivity
     from ocsuite.problems.cable_robot.claims import sweep, zhou_full_isotropic
 
     hook = sweep(zhou_full_isotropic, ("ceiling", "round_kappa", [("a", 1.001), ("b", 1.01), ("c", 1.05)]))
@@ -411,7 +411,7 @@ def test_a_hook_built_here_rejudges_the_frame_record_by_record():
 
 
 def test_a_hook_passes_undecided_on_and_makes_every_other_verdict_a_bool():
-    from ocsuite.problems.base import Sensitivity
+    from ocsuite.claims import Sensitivity
     from ocsuite.problems.cable_robot.claims import sweep
 
     answers = {"none": None, "undecided": ("u", None), "numpy": ("n", np.bool_(True)), "zero": ("z", 0),
@@ -444,7 +444,7 @@ def _hook_choices(hook):
 def test_every_claims_hook_rebuilt_here_gives_one_record_per_alternative(key):
     import inspect
 
-    from ocsuite.problems.base import Sensitivity
+    from ocsuite.claims import Sensitivity
     from ocsuite.problems.cable_robot.claims import sweep
 
     claim = CLAIMS[key]

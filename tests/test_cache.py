@@ -1,10 +1,10 @@
-"""The disk cache of model facts and figures (``ocsuite.problems.cache``)."""
+"""The disk cache of model facts and figures (``ocsuite.cache``)."""
 
 import os
 import time
 
-from ocsuite.benchmarks.figures import cached_figures
-from ocsuite.problems import cache
+from ocsuite.plotting import cached_figures
+from ocsuite import cache
 
 CALLS = []
 

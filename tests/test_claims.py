@@ -2,7 +2,7 @@
 
 import pandas as pd
 
-from ocsuite.benchmarks.claims import claims_table
+from ocsuite.benchmarks.reporting.claims import claims_table
 from ocsuite.problems import problems
 
 CLAIMS = [claim for problem in problems().values() for claim in problem.claims()]
@@ -64,8 +64,8 @@ def test_every_cause_note_says_cause_only_with_its_experiment():
 
 
 def test_every_claim_has_a_scope_and_the_paper_rows_come_first_in_the_summary():
-    from ocsuite.benchmarks.claims import scope_summary
-    from ocsuite.problems.base import SCOPES
+    from ocsuite.benchmarks.reporting.claims import scope_summary
+    from ocsuite.claims import SCOPES
 
     assert {c.scope for c in CLAIMS} <= set(SCOPES) and any(c.scope != "paper" for c in CLAIMS)
     table = pd.DataFrame({"scope": ["paper", "paper", "robustness", "mechanism"], "reproduced": ["yes", "no", "no", "not run"]})

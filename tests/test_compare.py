@@ -116,7 +116,7 @@ def test_time_without_repeats_is_not_tested(tmp_path):
 
 @pytest.fixture(autouse=True)
 def _fresh_warnings(monkeypatch):
-    from ocsuite.benchmarks import readers
+    from ocsuite.benchmarks.running import readers
 
     monkeypatch.setattr(readers, "_warned", set())
 

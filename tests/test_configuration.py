@@ -6,7 +6,7 @@ import pytest
 
 from ocsuite.problems import problems
 from ocsuite.problems.configuration import check_coverage, load_configuration
-from ocsuite.problems.errors import InputError
+from ocsuite.errors import InputError
 
 FILES = sorted({p.configuration_file() for p in problems().values() if p.configuration_file() is not None})
 

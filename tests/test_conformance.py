@@ -9,10 +9,10 @@ import dataclasses
 import jsonschema
 import pytest
 
-from ocsuite import solvers
-from ocsuite.benchmarks.records import ROW_SCHEMA, Case
-from ocsuite.benchmarks.suite import case_id, formulation_version
-from ocsuite.benchmarks.worker import Cache, run_case
+from ocsuite import registry
+from ocsuite.benchmarks.running.records import ROW_SCHEMA, Case
+from ocsuite.benchmarks.running.suite import case_id, formulation_version
+from ocsuite.benchmarks.running.worker import Cache, run_case
 from ocsuite.problems import problems
 from ocsuite.problems.base import Problem
 from ocsuite.problems.instances import bundled_files, load_instance_file
@@ -35,7 +35,7 @@ def _pairs():
     for name, problem in problems().items():
         instance = _smoke_instance(problem)
         formulations = problem.formulations(instance)
-        for backend_name, backend in sorted(solvers.backends().items()):
+        for backend_name, backend in sorted(registry.backends().items()):
             if not backend.available():
                 continue
             formulation = next((f for f in formulations if problem.formulation_kinds(f) & set(backend.kinds)), None)
@@ -64,11 +64,11 @@ def test_problem_meets_backend(problem_name, backend_name, formulation):
 
 
 def test_kinds_come_from_one_list():
-    from ocsuite.problems.formulation import FORMULATION_KINDS
+    from ocsuite.formulation import FORMULATION_KINDS
 
     for problem in problems().values():
         instance = _smoke_instance(problem)
         for formulation in problem.formulations(instance):
             assert problem.formulation_kinds(formulation) <= FORMULATION_KINDS
-    for backend in solvers.backends().values():
+    for backend in registry.backends().values():
         assert set(backend.kinds) <= FORMULATION_KINDS, backend.name

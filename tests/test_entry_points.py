@@ -58,7 +58,7 @@ def test_without_the_package_the_problem_is_unknown(tmp_path):
 def test_bundled_problems_and_backends_come_from_entry_points():
     from importlib.metadata import entry_points
 
-    from ocsuite import solvers
+    from ocsuite import registry
     from ocsuite.problems import problem_names
 
     names = {p.name for p in entry_points(group="ocsuite.problems")}
@@ -66,7 +66,7 @@ def test_bundled_problems_and_backends_come_from_entry_points():
             "impulse_scheduling"} <= names <= set(problem_names()) | {"nearest_point"}
     families = {p.name for p in entry_points(group="ocsuite.backends")}
     assert {"casadi-nlp", "scipy-nlp", "qp", "impulse-controllers"} <= families
-    assert {"casadi-ipopt", "osqp", "pid-impulse"} <= set(solvers.backends())
+    assert {"casadi-ipopt", "osqp", "pid-impulse"} <= set(registry.backends())
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,7 @@
 import importlib.metadata
 import sys
 
-from ocsuite.benchmarks import environment
+from ocsuite.benchmarks.reporting import environment
 from ocsuite.benchmarks.report import environment_table
 from tests.conftest import REPO
 

@@ -295,7 +295,7 @@ def test_the_draws_text():
 
 # -- the hooks built here, not at import ---------------------------------------------------------------
 def test_a_hook_lists_every_reading_and_configuration_record_by_record(monkeypatch):
-    from ocsuite.problems.base import Sensitivity
+    from ocsuite.claims import Sensitivity
     from ocsuite.problems.friction.experiments import paper_step
 
     frame = pd.DataFrame([dict(UNIT, instance="paper-step", **dict(FULL["vd-sec34-factor-4"],

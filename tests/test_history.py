@@ -11,9 +11,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ocsuite.benchmarks import readers
-from ocsuite.benchmarks.history import COLUMNS, changes, load_history, segment_starts, since
-from ocsuite.problems.errors import InputError
+from ocsuite.benchmarks.running import readers
+from ocsuite.benchmarks.comparing.history import COLUMNS, changes, load_history, segment_starts, since
+from ocsuite.errors import InputError
 from tests.conftest import run_cli
 
 
@@ -229,7 +229,7 @@ def test_a_report_beside_a_history_that_is_not_one_is_refused_in_one_line(tmp_pa
 
 
 def test_an_append_moves_the_bad_rows_aside_and_refuses_a_table_that_is_not_one(tmp_path, capsys):
-    from ocsuite.benchmarks.history import QUARANTINE_NAME, append_history
+    from ocsuite.benchmarks.comparing.history import QUARANTINE_NAME, append_history
     from tests.test_readers import fake_run
 
     run = fake_run(tmp_path / "store" / "run", info={"history": True, "suite": "nightly", "started_utc": "2026-02-01T00:00:00+00:00"})

@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ocsuite import solvers
+from ocsuite import registry
 from ocsuite.benchmarks.cli import main
 from ocsuite.problems.friction import lugre as friction
 from ocsuite.problems.friction import impulse_scheduling as im
@@ -37,7 +37,7 @@ def test_pulse_displacement_matches_radau(width):
 
 def test_closed_loop_trace_matches_radau(tasks):
     inst = tasks["paper-step"]
-    built = solvers.get_backend("pid-impulse").build(im.build(inst, "closed-loop"), "default")
+    built = registry.get_backend("pid-impulse").build(im.build(inst, "closed-loop"), "default")
     data = im.data(inst, "closed-loop")
     decisions = built.solve(data).x.reshape(-1, 3)[:4]  # the first 40 ms: the approach and the first pulses
     positions, inputs = im.replay(inst, decisions, data.reference)
@@ -83,7 +83,7 @@ def test_mean_peak_to_peak_counts_turning_points():
 
 
 def run(inst, backend):
-    built = solvers.get_backend(backend).build(im.build(inst, "closed-loop"), "default")
+    built = registry.get_backend(backend).build(im.build(inst, "closed-loop"), "default")
     data = im.data(inst, "closed-loop")
     result = built.solve(data)
     return result, im.verify(inst, "closed-loop", result.x, data)

@@ -22,9 +22,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ocsuite.benchmarks.suite import SUITE_SCHEMA, Selection, plan_problem_files, plan_suite
+from ocsuite.benchmarks.running.suite import SUITE_SCHEMA, Selection, plan_problem_files, plan_suite
 from ocsuite.problems import get_problem, problem_names
-from ocsuite.problems.errors import InputError, one_line
+from ocsuite.errors import InputError, one_line
 from ocsuite.problems.instances import bundled_files, read_toml
 from tests.conftest import run_cli
 

@@ -7,7 +7,7 @@ import pandas as pd
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ocsuite.benchmarks.aggregates import performance_profiles
+from ocsuite.benchmarks.reporting.aggregates import performance_profiles
 
 TAUS = np.logspace(0, 3, 31)
 BACKENDS = ["a", "b", "c", "d"]

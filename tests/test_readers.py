@@ -21,11 +21,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ocsuite.benchmarks import readers
+from ocsuite.benchmarks.running import readers
 from ocsuite.benchmarks.cli import main
-from ocsuite.benchmarks.records import CORE_COLUMNS, EXTRA_COLUMNS, SCHEMA_VERSION, Case, Row, plan_fingerprint
-from ocsuite.benchmarks.store import RunStore, WriteFailed, load_run, merge_runs, rows_to_frame
-from ocsuite.problems.errors import InputError
+from ocsuite.benchmarks.running.records import CORE_COLUMNS, EXTRA_COLUMNS, SCHEMA_VERSION, Case, Row, plan_fingerprint
+from ocsuite.benchmarks.running.store import RunStore, WriteFailed, load_run, merge_runs, rows_to_frame
+from ocsuite.errors import InputError
 from tests.conftest import REPO
 
 
@@ -459,7 +459,7 @@ def test_a_failed_cases_json_write_leaves_nothing_but_the_lock(tmp_path, monkeyp
         RunStore.create(tmp_path / "run", [case(0)], {}, {"run_id": "x"})
     assert failed.value.path == tmp_path / "run" / "cases.json"
     monkeypatch.undo()
-    from ocsuite.benchmarks import lock
+    from ocsuite.benchmarks.running import lock
 
     lock.release(tmp_path / "run")
     assert list((tmp_path / "run").iterdir()) == []
@@ -480,7 +480,7 @@ TMPFS_SCRIPT = textwrap.dedent("""
     import json, sys
     from pathlib import Path
     from tests.test_readers import case, row
-    from ocsuite.benchmarks.store import RunStore, WriteFailed
+    from ocsuite.benchmarks.running.store import RunStore, WriteFailed
 
     cases = [case(k) for k in range(200)]
     store = RunStore.create(Path(sys.argv[1]), cases, {}, {"run_id": "x"})

@@ -88,7 +88,7 @@ def test_report_twice_gives_identical_files(run_dir, report_dir, tmp_path, monke
 def test_convergence_histories_of_the_nlp_rows(run_dir, report_dir):
     import numpy as np
 
-    from ocsuite.benchmarks.store import load_results
+    from ocsuite.benchmarks.running.store import load_results
 
     frame, _ = load_results(run_dir)
     with_history = frame[frame["convergence"].notna()]
@@ -332,8 +332,8 @@ def test_dashboard_in_a_headless_browser(report_dir, tmp_path):
 
 
 def test_markdown_escapes_what_input_can_hold():
-    from ocsuite.benchmarks import document
-    from ocsuite.benchmarks.document import Figure, Heading, Text
+    from ocsuite.benchmarks.reporting import document
+    from ocsuite.benchmarks.reporting.document import Figure, Heading, Text
 
     nasty = "<img src=x onerror=alert(1)> <script>x</script> a|b c\\|d & e\nf"
     text = document.to_markdown([Heading(2, nasty), Text(nasty), document.table("t", ["name"], [[nasty]]),
@@ -364,11 +364,15 @@ def test_report_of_a_run_with_html_in_its_names(tmp_path):
 
 
 def test_every_backend_keeps_its_own_colour():
-    from ocsuite.benchmarks.figures import BACKEND_ORDER, PALETTE, backend_colour
-    from ocsuite.solvers import backends
+    """Each bundled backend declares its colour (its family's COLOURS); none shares one, none
+    takes a spare entry, and an undeclared backend gets a spare entry by its name."""
+    from ocsuite.plotting import PALETTE, SPARE_FROM, backend_colour
+    from ocsuite.registry import backends
 
-    assert set(backends()) <= set(BACKEND_ORDER), "append a new backend to BACKEND_ORDER (never insert: colours would move)"
+    bundled = [b for b in backends().values() if not b.name.startswith("test-")]
+    colours = [b.colour for b in bundled]
+    assert all(colours), [b.name for b in bundled if not b.colour]
+    assert len(set(colours)) == len(colours) == 30 and set(colours) <= set(PALETTE[:SPARE_FROM])
     assert len(set(PALETTE)) == len(PALETTE) >= 40
-    colours = [backend_colour(name) for name in BACKEND_ORDER]
-    assert len(set(colours)) == len(colours) > 20 and colours[:2] == ["#1f77b4", "#ff7f0e"]
-    assert backend_colour("a-plugin") == backend_colour("a-plugin") in PALETTE[len(BACKEND_ORDER):]
+    assert backend_colour("casadi-bonmin") == "#1f77b4" and backend_colour("casadi-fatrop") == "#ff7f0e"
+    assert backend_colour("a-plugin") == backend_colour("a-plugin") in PALETTE[SPARE_FROM:]

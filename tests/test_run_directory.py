@@ -13,8 +13,8 @@ import time
 import pandas as pd
 import pytest
 
-from ocsuite.benchmarks import lock
-from ocsuite.problems.errors import InputError
+from ocsuite.benchmarks.running import lock
+from ocsuite.errors import InputError
 from tests.conftest import BUNDLED, REPO, run_cli
 
 PLUGINS = "tests.plugin_backends"
@@ -70,7 +70,7 @@ def test_a_second_writer_is_refused_in_one_line_naming_the_first(tmp_path):
 
 
 def test_a_lock_left_by_a_killed_process_is_taken_over(tmp_path):
-    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from ocsuite.benchmarks import lock; "
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from ocsuite.benchmarks.running import lock; "
                                "lock.hold(sys.argv[1]); print('held', flush=True); time.sleep(60)", str(tmp_path)],
                               cwd=REPO, env=ENV, stdout=subprocess.PIPE, text=True)
     assert holder.stdout.readline() == "held\n"
@@ -183,7 +183,7 @@ def test_run_out_on_a_folder_of_notes_is_refused_and_the_notes_untouched(tmp_pat
 
 
 def test_a_new_run_takes_a_missing_or_empty_directory_only(tmp_path):
-    from ocsuite.benchmarks.store import RunStore
+    from ocsuite.benchmarks.running.store import RunStore
 
     RunStore.check_new(tmp_path / "missing" / "deeper")
     (tmp_path / "empty").mkdir()
@@ -201,7 +201,7 @@ def test_a_new_run_takes_a_missing_or_empty_directory_only(tmp_path):
 
 
 def test_merge_out_is_a_new_directory(tmp_path):
-    from ocsuite.benchmarks.store import merge_runs
+    from ocsuite.benchmarks.running.store import merge_runs
     from tests.test_readers import fake_run
 
     run = fake_run(tmp_path / "run")
@@ -216,7 +216,7 @@ def test_merge_out_is_a_new_directory(tmp_path):
 
 def test_report_out_refuses_a_folder_it_did_not_write_and_rewrites_its_own(tmp_path, capsys):
     from ocsuite.benchmarks.cli import main
-    from ocsuite.benchmarks.store import REPORT_MARKER, check_report_dir
+    from ocsuite.benchmarks.running.store import REPORT_MARKER, check_report_dir
     from tests.test_readers import fake_run
 
     run = fake_run(tmp_path / "run")
@@ -269,7 +269,7 @@ def test_report_out_refuses_a_folder_it_did_not_write_and_rewrites_its_own(tmp_p
 def shards(tmp_path, count: int = 2, size: int = 3, **info) -> list:
     """The run directories of the ``count`` slices of a plan of ``count * size`` cases, with the
     keys run.json of a shard holds (``shard``, ``plan_hash``, ``plan_cases``); ``info`` overrides them."""
-    from ocsuite.benchmarks.records import plan_fingerprint
+    from ocsuite.benchmarks.running.records import plan_fingerprint
     from tests.test_readers import case, fake_run
 
     full = [case(k) for k in range(count * size)]
@@ -294,7 +294,7 @@ def test_merge_names_a_missing_shard_and_counts_the_whole_plan(tmp_path, capsys)
     info = json.loads((tmp_path / "m" / "run.json").read_text())
     assert (info["complete"], info["cases_done"], info["cases_planned"], info["shards_missing"]) == (False, 3, 6, ["2/2"])
     assert info["shard"] == "merged" and info["history"] is False
-    from ocsuite.benchmarks.store import RunStore
+    from ocsuite.benchmarks.running.store import RunStore
 
     resumed = RunStore.open(tmp_path / "m")  # a resume of the merge cannot complete it: a shard is missing
     assert resumed.record_completeness() is False
@@ -315,7 +315,7 @@ def test_merge_names_a_missing_shard_and_counts_the_whole_plan(tmp_path, capsys)
     ({"shard": lambda k: None if k == 2 else "1/2"}, "not a shard (no --shard K/N) while the others are"),
 ])
 def test_merge_refuses_shards_of_different_plans_or_commits(tmp_path, edit, message):
-    from ocsuite.benchmarks.store import merge_runs
+    from ocsuite.benchmarks.running.store import merge_runs
 
     made = shards(tmp_path, **edit)
     for allow in (False, True):
@@ -326,7 +326,7 @@ def test_merge_refuses_shards_of_different_plans_or_commits(tmp_path, edit, mess
 
 
 def test_merge_reads_run_json_as_every_command_does(tmp_path):
-    from ocsuite.benchmarks.store import merge_runs
+    from ocsuite.benchmarks.running.store import merge_runs
 
     s1, s2 = shards(tmp_path)
     info = json.loads((s2 / "run.json").read_text())
@@ -338,7 +338,7 @@ def test_merge_reads_run_json_as_every_command_does(tmp_path):
 
 def test_shards_without_the_plan_keys_still_name_the_missing_one(tmp_path):
     """Shards written before run.json held the plan's hash and size: the slices are known by K/N."""
-    from ocsuite.benchmarks.store import merge_runs
+    from ocsuite.benchmarks.running.store import merge_runs
 
     s1, s2, s3 = shards(tmp_path, count=3, plan_hash=None, plan_cases=None)
     with pytest.raises(InputError, match=r"^shard 2/3 missing: 2 of the 3 shards of the plan given"):
@@ -349,7 +349,7 @@ def test_shards_without_the_plan_keys_still_name_the_missing_one(tmp_path):
 
 
 def test_merge_refuses_shards_whose_cases_are_not_the_plan(tmp_path):
-    from ocsuite.benchmarks.store import merge_runs
+    from ocsuite.benchmarks.running.store import merge_runs
 
     s1, s2 = shards(tmp_path)
     matrix = json.loads((s2 / "cases.json").read_text())
@@ -360,7 +360,7 @@ def test_merge_refuses_shards_whose_cases_are_not_the_plan(tmp_path):
 
 
 def test_runs_that_are_not_shards_merge_as_parts_and_keep_each_commit(tmp_path):
-    from ocsuite.benchmarks.store import merge_runs
+    from ocsuite.benchmarks.running.store import merge_runs
     from tests.test_readers import case, fake_run
 
     parts = [fake_run(tmp_path / f"p{k}", cases=[case(2 * k), case(2 * k + 1)], info={"git_commit": f"{k}" * 40})

@@ -10,12 +10,12 @@ import time
 
 import pandas as pd
 
-from ocsuite.benchmarks.records import Case
-from ocsuite.benchmarks.runner import run_local
-from ocsuite.benchmarks.store import Instances, RunStore
-from ocsuite.benchmarks.suite import case_id
+from ocsuite.benchmarks.running.records import Case
+from ocsuite.benchmarks.running.runner import run_local
+from ocsuite.benchmarks.running.store import Instances, RunStore
+from ocsuite.benchmarks.running.suite import case_id
 from ocsuite.problems.instances import bundled_file, load_instance_file
-from ocsuite.solvers.base import STATUSES
+from ocsuite.backend import STATUSES
 from tests import plugin_backends
 from tests.conftest import BUNDLED, REPO, run_cli
 
@@ -224,12 +224,12 @@ def _repeats(inst, backend: str, count: int) -> list[Case]:
 
 
 def test_a_worker_times_the_repeats_back_to_back_and_verifies_each_after(instances, tmp_path, monkeypatch):
-    from ocsuite import solvers
-    from ocsuite.benchmarks.worker import Cache, run_repeats
+    from ocsuite import registry
+    from ocsuite.benchmarks.running.worker import Cache, run_repeats
     from ocsuite.problems import get_problem
 
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setitem(solvers._BACKENDS, "test-recording", plugin_backends.RecordingBackend())
+    monkeypatch.setitem(registry._BACKENDS, "test-recording", plugin_backends.RecordingBackend())
     problem = get_problem("stiffness_shaping")
     verify, answers = problem.verify, []
 

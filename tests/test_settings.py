@@ -6,11 +6,11 @@ import math
 import pandas as pd
 import pytest
 
-from ocsuite import solvers
-from ocsuite.solvers.base import SETTINGS
+from ocsuite import registry
+from ocsuite.backend import SETTINGS
 from tests.conftest import run_cli
 
-BACKENDS = sorted(solvers.backends().items())
+BACKENDS = sorted(registry.backends().items())
 
 
 @pytest.mark.parametrize("name,backend", BACKENDS, ids=[n for n, _ in BACKENDS])

@@ -88,7 +88,8 @@ def test_an_interrupt_while_planning_writes_nothing(tmp_path):
 def test_an_incomplete_run_never_exits_0(tmp_path, monkeypatch, capsys):
     """Whatever the path to the end of ``cmd_run`` (here an executor that stops half-way
     without a signal), a run not complete exits with status 3 and says how to finish it."""
-    from ocsuite.benchmarks import cli, runner
+    from ocsuite.benchmarks import cli
+    from ocsuite.benchmarks.running import runner
 
     real = runner.run_local
 
@@ -144,7 +145,8 @@ def test_a_resume_by_another_version_says_so_and_records_both(tmp_path):
 def test_a_failed_write_stops_the_run_with_one_line_and_its_resume_command(tmp_path, monkeypatch, capsys):
     import errno
 
-    from ocsuite.benchmarks import cli, store
+    from ocsuite.benchmarks import cli
+    from ocsuite.benchmarks.running import store
     from ocsuite.problems.instances import bundled_file
 
     real = store.RunStore.append

@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ocsuite import solvers
+from ocsuite import registry
 from ocsuite.benchmarks.cli import main
 from ocsuite.problems.cable_robot import slider_planning as sp
 from ocsuite.problems.instances import bundled_file, load_instance_file
@@ -19,7 +19,7 @@ def plans():
 
 
 def solve(instance, formulation, backend):
-    built = solvers.get_backend(backend).build(sp.build(instance, formulation), "default")
+    built = registry.get_backend(backend).build(sp.build(instance, formulation), "default")
     result = built.solve(sp.data(instance, formulation))
     return result, sp.verify(instance, formulation, result.x)
 
@@ -68,7 +68,7 @@ def test_toppra_keeps_limits_and_the_circle(circle):
     inst, results = circle
     result, _ = results["rate-limited"]
     motion = sp.motion(inst, "rate-limited", result.x)
-    trajectory = solvers.get_smoother("toppra").smooth(motion)
+    trajectory = registry.get_smoother("toppra").smooth(motion)
     scores = sp.score_motion(inst, "rate-limited", result.x, trajectory)
     assert scores["velocity_limit_ratio"] <= 1.01
     assert scores["acceleration_limit_ratio"] <= 1.01
@@ -84,7 +84,7 @@ def test_ruckig_follows_the_waypoints_jerk_limited(circle):
     inst, results = circle
     result, _ = results["rate-limited"]
     motion = sp.motion(inst, "rate-limited", result.x)
-    trajectory = solvers.get_smoother("ruckig").smooth(motion)
+    trajectory = registry.get_smoother("ruckig").smooth(motion)
     scores = sp.score_motion(inst, "rate-limited", result.x, trajectory)
     for name in ("velocity", "acceleration"):
         assert scores[f"{name}_limit_ratio"] <= 1.0 + 1e-6
@@ -133,7 +133,7 @@ def test_transcription_jacobian_is_a_staircase_in_stage_order(plans):
     assert r == sparsity.size1() and nlp.kind == "ocp"
 
 
-@pytest.mark.skipif(not solvers.get_backend("casadi-fatrop").available(), reason="fatrop not in this CasADi")
+@pytest.mark.skipif(not registry.get_backend("casadi-fatrop").available(), reason="fatrop not in this CasADi")
 def test_fatrop_detects_one_stage_per_path_point(plans):
     from ocsuite.solvers.casadi_nlp import PROFILES, CasadiSolver
 

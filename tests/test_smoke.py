@@ -5,7 +5,7 @@ import pytest
 
 from ocsuite.benchmarks.cli import main
 from ocsuite.problems import problem_names
-from ocsuite.solvers.base import STATUSES
+from ocsuite.backend import STATUSES
 from tests.conftest import run_cli
 
 
@@ -64,19 +64,19 @@ def test_list_shows_backends_and_availability():
 
 
 def test_figure_file_names_are_safe_for_any_instance_name():
-    from ocsuite.benchmarks.figures import safe_name
+    from ocsuite.benchmarks.reporting.figures import safe_name
 
     assert safe_name("random-n3/seed=200") == "random-n3_seed_200"
     assert "/" not in safe_name("grid/x=-100,y=50")
 
 
 def test_the_default_suite_uses_only_installed_backends():
-    from ocsuite import solvers
-    from ocsuite.benchmarks.suite import DEFAULT_SUITE, Selection, plan_suite
+    from ocsuite import registry
+    from ocsuite.benchmarks.running.suite import DEFAULT_SUITE, Selection, plan_suite
 
     used = {case.backend for case in plan_suite(DEFAULT_SUITE, Selection()).cases}
     assert "qpsolvers-qpalm" in used
-    assert [name for name in sorted(used) if not solvers.get_backend(name).available()] == []
+    assert [name for name in sorted(used) if not registry.get_backend(name).available()] == []
 
 
 def test_list_says_how_to_install_a_missing_backend(capsys, monkeypatch):

@@ -4,15 +4,15 @@
 import numpy as np
 import pytest
 
-from ocsuite import solvers
-from ocsuite.benchmarks.records import Case
-from ocsuite.benchmarks.worker import Cache, run_case
-from ocsuite.benchmarks.suite import case_id
+from ocsuite import registry
+from ocsuite.benchmarks.running.records import Case
+from ocsuite.benchmarks.running.worker import Cache, run_case
+from ocsuite.benchmarks.running.suite import case_id
 from ocsuite.problems.cable_robot import stiffness_shaping as ss
 
 
 def solve(instance, formulation, backend="casadi-ipopt", settings="default"):
-    built = solvers.get_backend(backend).build(ss.build(instance, formulation), settings)
+    built = registry.get_backend(backend).build(ss.build(instance, formulation), settings)
     result = built.solve(ss.data(instance, formulation))
     return result, ss.verify(instance, formulation, result.x)
 
@@ -85,7 +85,7 @@ def test_one_built_solver_serves_the_whole_grid(instances, monkeypatch):
     grid = [inst for name, inst in instances.items() if name.startswith("grid-max-stiffness/")]
     assert len(grid) == 25
     builds = []
-    backend = solvers.get_backend("casadi-sqpmethod")
+    backend = registry.get_backend("casadi-sqpmethod")
     original = type(backend).build
     monkeypatch.setattr(type(backend), "build", lambda self, f, s: builds.append(f.key) or original(self, f, s))
     cache = Cache()
@@ -107,7 +107,7 @@ def test_ruckig_transition_respects_limits_and_reports_drift(instances):
     inst = instances["centre-isotropic-full"]
     result, _ = solve(inst, "smooth")
     motion = ss.motion(inst, "smooth", result.x)
-    trajectory = solvers.get_smoother("ruckig").smooth(motion)
+    trajectory = registry.get_smoother("ruckig").smooth(motion)
     assert np.allclose(trajectory.position[0], motion.start)
     assert np.allclose(trajectory.position[-1], motion.goal, atol=1e-6)
     assert np.max(np.abs(trajectory.velocity)) <= motion.max_velocity[0] * (1 + 1e-6)

@@ -22,7 +22,7 @@ jobs:
           path: results/runs/history.csv
           key: ocsuite-history-${{ github.run_id }}
           restore-keys: ocsuite-history-
-      # the report's figures and model facts of earlier nights (ocsuite.problems.cache): unchanged ones are not redrawn
+      # the report's figures and model facts of earlier nights (ocsuite.cache): unchanged ones are not redrawn
       - uses: actions/cache/restore@v4
         with:
           path: ~/.cache/ocsuite

@@ -21,12 +21,12 @@ import math
 
 import numpy as np
 
-from ocsuite.benchmarks.claims import fmt as _g
-from ocsuite.benchmarks.claims import has_metrics as _has
-from ocsuite.benchmarks.claims import rows_of as _rows
+from ocsuite.claims import fmt as _g
+from ocsuite.claims import has_metrics as _has
+from ocsuite.claims import rows_of as _rows
 from ocsuite.problems.accommodation import model
-from ocsuite.problems.base import Claim, Sensitivity
-from ocsuite.problems.cache import cached
+from ocsuite.claims import Claim, Sensitivity
+from ocsuite.cache import cached
 
 
 # -- sensitivity: one pattern for every claim -----------------------------------------------------

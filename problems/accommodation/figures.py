@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ocsuite.benchmarks.figures import load_artifacts as _load
-from ocsuite.benchmarks.figures import pick_row as _pick
-from ocsuite.benchmarks.figures import pyplot as _pyplot
-from ocsuite.benchmarks.figures import safe_name
-from ocsuite.benchmarks.figures import save as _save
+from ocsuite.plotting import load_artifacts as _load
+from ocsuite.plotting import pick_row as _pick
+from ocsuite.plotting import pyplot as _pyplot
+from ocsuite.plotting import safe_name
+from ocsuite.plotting import save as _save
 
 def accommodation_region(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> list[tuple[str, Path]]:
     """Fig. 10: the LP region, the eq. 19 family region (closed form) and the cylinder axes."""

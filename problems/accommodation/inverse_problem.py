@@ -37,8 +37,8 @@ import numpy as np
 
 from ocsuite.problems.accommodation import model
 from ocsuite.problems.base import Problem
-from ocsuite.problems.errors import InputError
-from ocsuite.problems.formulation import QP, PathMotion, SampledTrajectory, Verification
+from ocsuite.errors import InputError
+from ocsuite.formulation import QP, PathMotion, SampledTrajectory, Verification
 from ocsuite.problems.instances import Instance, check_count, file_schema, key_path, merged_instances
 
 NAME = "inverse_accommodation"
@@ -404,7 +404,7 @@ class InverseAccommodation(Problem):
         return INVERSE_CLAIMS
 
     def report_blocks(self, frame):
-        from ocsuite.benchmarks.document import Heading
+        from ocsuite.document import Heading
         from ocsuite.problems.accommodation.report import cone_table
 
         return [Heading(3, "Cones (Section 2.4; n = 2 is 2/pi)"), *cone_table(frame)]

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ocsuite.problems.cache import cached
+from ocsuite.cache import cached
 
 SIN60 = math.sin(math.radians(60.0))
 COS60 = 0.5

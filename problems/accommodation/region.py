@@ -35,8 +35,8 @@ import numpy as np
 
 from ocsuite.problems.accommodation import model
 from ocsuite.problems.base import Problem
-from ocsuite.problems.errors import InputError
-from ocsuite.problems.formulation import LPBatch, Verification
+from ocsuite.errors import InputError
+from ocsuite.formulation import LPBatch, Verification
 from ocsuite.problems.instances import Instance, check_count, file_schema, key_path, merged_instances
 
 NAME = "accommodation_region"
@@ -330,7 +330,7 @@ class AccommodationRegion(Problem):
         return REGION_CLAIMS
 
     def report_blocks(self, frame):
-        from ocsuite.benchmarks.document import Heading
+        from ocsuite.document import Heading
         from ocsuite.problems.accommodation.report import region_table
 
         return [Heading(3, "Paper and suite"), *region_table(frame)]

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from ocsuite.benchmarks import document
+from ocsuite import document
 
 def _known(r: pd.Series, name: str) -> bool:
     """Whether a row carries a metric (rows of an earlier formulation version may not)."""

@@ -14,10 +14,10 @@ import math
 
 import numpy as np
 
-from ocsuite.benchmarks.claims import fmt as _g
-from ocsuite.benchmarks.claims import has_metrics as _has
-from ocsuite.benchmarks.claims import rows_of as _rows
-from ocsuite.problems.base import Claim, Sensitivity
+from ocsuite.claims import fmt as _g
+from ocsuite.claims import has_metrics as _has
+from ocsuite.claims import rows_of as _rows
+from ocsuite.claims import Claim, Sensitivity
 from ocsuite.problems.cable_robot.report import MAP, REACHED_AXIS_ERROR_DEG, _name_values, directional_map
 from ocsuite.problems.cable_robot.slider_planning import ALIGNED_DEG
 from ocsuite.problems.cable_robot.stiffness_shaping import MIN_DIRECTIONAL_KAPPA

@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ocsuite.benchmarks.figures import load_artifacts as _load
-from ocsuite.benchmarks.figures import pick_row as _pick
-from ocsuite.benchmarks.figures import pyplot as _pyplot
-from ocsuite.benchmarks.figures import safe_name
-from ocsuite.benchmarks.figures import save as _save
+from ocsuite.plotting import load_artifacts as _load
+from ocsuite.plotting import pick_row as _pick
+from ocsuite.plotting import pyplot as _pyplot
+from ocsuite.plotting import safe_name
+from ocsuite.plotting import save as _save
 
 SLIDER_NAMES = [f"l{i}{j}" for i in (1, 2, 3) for j in (1, 2)]
 

@@ -6,8 +6,8 @@ from functools import lru_cache
 
 import pandas as pd
 
-from ocsuite.benchmarks import document
-from ocsuite.benchmarks.document import fmt as _fmt
+from ocsuite import document
+from ocsuite.document import fmt as _fmt
 
 MAP = "directional-map"
 # a pair of the map counts as reached within this axis error, at kappa >= MIN_DIRECTIONAL_KAPPA
@@ -22,7 +22,7 @@ def _name_values(name: str) -> dict[str, float]:
 def directional_map(frame: pd.DataFrame) -> pd.DataFrame | None:
     """One row per (point, u) of the eq. 9 map: x, y, u, the best successful row's axis
     error and kappa (NaN without one) and ``reached``; None if the run has no map rows."""
-    from ocsuite.benchmarks.claims import rows_of
+    from ocsuite.claims import rows_of
     from ocsuite.problems.cable_robot.stiffness_shaping import MIN_DIRECTIONAL_KAPPA
 
     every = rows_of(frame, "stiffness_shaping", f"{MAP}/*", formulations=("squared", "eq9"), successful=False)

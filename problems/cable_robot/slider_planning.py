@@ -45,7 +45,6 @@ that results is scored by forward kinetostatics at every sample.
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import math
 
@@ -53,9 +52,8 @@ import numpy as np
 
 from ocsuite.problems.cable_robot import stiffness_shaping as single
 from ocsuite.problems.cable_robot.model import CableRobot
-from ocsuite.problems.base import Problem
-from ocsuite.problems.errors import InputError
-from ocsuite.problems.formulation import (NLP, NLPData, NLPSequence, PathMotion, SampledTrajectory,
+from ocsuite.errors import InputError
+from ocsuite.formulation import (NLP, NLPData, NLPSequence, PathMotion, SampledTrajectory,
                                   SequenceData, Verification)
 from ocsuite.problems.instances import Instance, check_count, file_schema, key_path, merged_instances
 
@@ -491,49 +489,3 @@ def derive(frame):
     ref = frame.loc[mine, "instance"].map(reference)
     frame.loc[mine, "metric_loss_vs_raw_pct"] = 100.0 * (1.0 - frame.loc[mine, "metric_mean_max_stiffness_index"] / ref)
     return frame
-
-
-class SliderPlanning(Problem):
-    name = NAME
-    formulation_version = FORMULATION_VERSION
-    motion_kind = MOTION_KIND
-    schema = SCHEMA
-    instance_files = ("slider_planning.toml",)
-    smoke_instance = "circle-36"
-    package_dir = Path(__file__).resolve().parent
-    paper = "Zhou, Jun and Krovi, Section IV"
-    expand = staticmethod(expand)
-    formulations = staticmethod(formulations)
-    formulation_key = staticmethod(formulation_key)
-    objective_sense = staticmethod(objective_sense)
-    build = staticmethod(build)
-    motion = staticmethod(motion)
-    score_motion = staticmethod(score_motion)
-    derive = staticmethod(derive)
-
-    formulation_kinds = staticmethod(formulation_kinds)
-
-    def data(self, instance, formulation, reference=None):
-        return data(instance, formulation)
-
-    def verify(self, instance, formulation, x, data=None):
-        return verify(instance, formulation, x)
-
-    def claims(self):
-        from ocsuite.problems.cable_robot.claims import PLANNING_CLAIMS
-
-        return PLANNING_CLAIMS
-
-    def report_blocks(self, frame):
-        from ocsuite.benchmarks.document import Heading
-        from ocsuite.problems.cable_robot.report import slider_planning_table
-
-        return [Heading(3, "Paths"), *slider_planning_table(frame)]
-
-    def figures(self, frame, run_dir, out_dir):
-        from ocsuite.problems.cable_robot.figures import slider_planning
-
-        return slider_planning(frame, run_dir, out_dir)
-
-
-PROBLEM = SliderPlanning()

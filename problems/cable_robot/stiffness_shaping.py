@@ -25,16 +25,14 @@ built solver serves every point of a grid.
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import math
 
 import numpy as np
 
 from ocsuite.problems.cable_robot.model import CableRobot, cable_state, stiffness_entries
-from ocsuite.problems.base import Problem
-from ocsuite.problems.errors import InputError
-from ocsuite.problems.formulation import NLP, NLPData, PointToPoint, SampledTrajectory, Verification
+from ocsuite.errors import InputError
+from ocsuite.formulation import NLP, NLPData, PointToPoint, SampledTrajectory, Verification
 from ocsuite.problems.instances import Instance, check_count, file_schema, key_path, merged_instances
 
 NAME = "stiffness_shaping"
@@ -570,44 +568,3 @@ def score_motion(instance: Instance, formulation: str, x: np.ndarray, trajectory
     drift = np.linalg.norm(positions - (a + s[:, None] * seg), axis=1)
     return {"motion_duration_s": trajectory.duration, "motion_drift_mm": float(drift.max()),
             "motion_forward_failures": 0}
-
-
-class StiffnessShaping(Problem):
-    name = NAME
-    formulation_version = FORMULATION_VERSION
-    motion_kind = MOTION_KIND
-    schema = SCHEMA
-    instance_files = ("stiffness_shaping.toml", "directional_map.toml")
-    smoke_instance = "centre-max-stiffness-full"
-    package_dir = Path(__file__).resolve().parent
-    paper = "Zhou, Jun and Krovi, Sections II-III"
-    expand = staticmethod(expand)
-    formulations = staticmethod(formulations)
-    formulation_key = staticmethod(formulation_key)
-    objective_sense = staticmethod(objective_sense)
-    build = staticmethod(build)
-    motion = staticmethod(motion)
-    score_motion = staticmethod(score_motion)
-
-    formulation_kinds = staticmethod(formulation_kinds)
-
-    def data(self, instance, formulation, reference=None):
-        return data(instance, formulation)
-
-    def verify(self, instance, formulation, x, data=None):
-        return verify(instance, formulation, x)
-
-    def claims(self):
-        from ocsuite.problems.cable_robot.claims import STIFFNESS_CLAIMS
-
-        return STIFFNESS_CLAIMS
-
-    def report_blocks(self, frame):
-        from ocsuite.benchmarks.document import Heading
-        from ocsuite.problems.cable_robot.report import directional_map_table
-
-        table = directional_map_table(frame)
-        return [Heading(3, "Directional stiffness: reachability map (eq. 9)"), *table] if table else []
-
-
-PROBLEM = StiffnessShaping()

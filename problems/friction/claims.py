@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import math
 
-from ocsuite.benchmarks.claims import fmt as _g
-from ocsuite.benchmarks.claims import has_metrics as _has
-from ocsuite.benchmarks.claims import rows_of as _rows
-from ocsuite.problems.base import Claim, Sensitivity
+from ocsuite.claims import fmt as _g
+from ocsuite.claims import has_metrics as _has
+from ocsuite.claims import rows_of as _rows
+from ocsuite.claims import Claim, Sensitivity
 from ocsuite.problems.friction.impulse_scheduling import DRAW
 
 STEP = "paper-step"

@@ -32,7 +32,7 @@ import itertools
 import numpy as np
 
 from ocsuite.problems.friction.impulse_scheduling import eq6_width
-from ocsuite.solvers.base import Backend, Profile, SolveResult
+from ocsuite.backend import Backend, Profile, SolveResult
 
 CONTROLLERS = ("pid-impulse", "limit-cycle-offset", "dead-zone-only", "optimal-schedule-highs",
                "optimal-schedule-cbc", "optimal-schedule-dp")
@@ -241,3 +241,16 @@ BACKENDS = [
     ScheduleBackend("optimal-schedule-cbc", "cbc", ("casadi",)),
     ScheduleBackend("optimal-schedule-dp", "dp", ("numpy",)),
 ]
+
+# each backend's colour in every figure of every report: an entry of ocsuite.plotting.PALETTE
+# that no other backend has, kept for good (a new backend takes an unused one)
+COLOURS = {
+    "dead-zone-only": "#bcbd22",
+    "limit-cycle-offset": "#17becf",
+    "optimal-schedule-cbc": "#393b79",
+    "optimal-schedule-dp": "#637939",
+    "optimal-schedule-highs": "#8c6d31",
+    "pid-impulse": "#7b4173",
+}
+for _backend in BACKENDS:
+    _backend.colour = COLOURS.get(_backend.name, "")

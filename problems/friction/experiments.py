@@ -14,7 +14,7 @@ import dataclasses
 
 import pandas as pd
 
-from ocsuite.problems.cache import cached
+from ocsuite.cache import cached
 from ocsuite.problems.friction import impulse_scheduling as im
 
 RULES = ("pid-impulse", "dead-zone-only", "limit-cycle-offset")
@@ -24,7 +24,7 @@ PAPER_STEP = "paper-step"
 def bundled(name: str = PAPER_STEP) -> im.Instance:
     from ocsuite.problems.instances import bundled_file, load_instance_file
 
-    return next(i for i in load_instance_file(bundled_file(im.PROBLEM.instance_files[0])) if i.name == name)
+    return next(i for i in load_instance_file(bundled_file(im.INSTANCE_FILE)) if i.name == name)
 
 
 def rows_for(instances: list[im.Instance], controllers: tuple[str, ...] = RULES) -> pd.DataFrame:

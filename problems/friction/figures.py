@@ -8,45 +8,40 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ocsuite.benchmarks.figures import backend_colour
-from ocsuite.benchmarks.figures import load_artifacts as _load
-from ocsuite.benchmarks.figures import pyplot as _pyplot
-from ocsuite.benchmarks.figures import safe_name
-from ocsuite.benchmarks.figures import save as _save
+from ocsuite.plotting import backend_colour
+from ocsuite.plotting import load_artifacts as _load
+from ocsuite.plotting import pyplot as _pyplot
+from ocsuite.plotting import safe_name
+from ocsuite.plotting import save as _save
 from ocsuite.problems.friction.impulse_scheduling import is_draw
 
 def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> list[tuple[str, Path]]:
     """Fig. 6 (displacement table), Figs. 7 and 9 (responses) and the Monte-Carlo errors."""
-    from ocsuite.problems.friction import impulse_scheduling as im
-
     plt = _pyplot()
     out = []
     frame = frame[frame.problem == "impulse_scheduling"]
     rows = frame[frame.verified & ~frame.instance.map(is_draw).astype(bool)]
     if rows.empty:
         return out
-    first = rows.sort_values("instance").iloc[0]
-    from ocsuite.benchmarks.store import RunStore
-
-    case = next(c for c in RunStore(Path(run_dir)).cases() if c.case_id == first.case_id)
-    controller = RunStore(Path(run_dir)).instances().of(case).data["controller"]
-    design = im.design(tuple(sorted(controller.items())))
-    fig, ax = plt.subplots(figsize=(6, 3.6))
-    widths_ms = design["widths"] * design["sample"] * 1e3
-    ax.plot(widths_ms, design["table"], "o-", ms=3, label="at rest (the controllers' table)")
-    ax.plot(widths_ms, design["table_seen"], "s--", ms=2, lw=0.8, label="one impulse period after the pulse started")
-    step_ms = widths_ms[0]
-    ax.axvspan(0, widths_ms[design["usable"][0]] - step_ms / 2, color="0.9", label="mostly elastic (springs back)")
-    for name in ("d1", "d2"):
-        ax.axhline(design[name], color="tab:red" if name == "d1" else "tab:orange", lw=0.8, label=f"{name} = {design[name]:.3g}")
-    ax.set_yscale("log")
-    ax.set_xlabel("pulse width (ms)")
-    ax.set_ylabel("net displacement")
-    ax.set_title(f"displacement per pulse width (Fig. 6), |f_p| = {controller['pulse_height']:g}", fontsize=9)
-    ax.legend(fontsize=7)
-    path = Path(out_dir) / "impulse_scheduling_displacements.png"
-    _save(plt, fig, path)
-    out.append(("displacement table (Fig. 6)", path))
+    stored = rows[rows["artifact"].notna()].sort_values(["instance", "backend", "settings", "repeat"])
+    arrays = _load(run_dir, stored.iloc[0]) if len(stored) else None
+    if arrays is not None and "table" in arrays:  # rows of a run before the table was stored have none
+        fig, ax = plt.subplots(figsize=(6, 3.6))
+        widths_ms = arrays["table_widths_ms"]
+        ax.plot(widths_ms, arrays["table"], "o-", ms=3, label="as the controllers read it")
+        ax.plot(widths_ms, arrays["table_seen"], "s--", ms=2, lw=0.8, label="one impulse period after the pulse started")
+        step_ms = widths_ms[0]
+        ax.axvspan(0, widths_ms[int(arrays["table_first_plastic"])] - step_ms / 2, color="0.9", label="mostly elastic (springs back)")
+        for name, value in zip(("d1", "d2"), arrays["table_d1_d2"]):
+            ax.axhline(value, color="tab:red" if name == "d1" else "tab:orange", lw=0.8, label=f"{name} = {value:.3g}")
+        ax.set_yscale("log")
+        ax.set_xlabel("pulse width (ms)")
+        ax.set_ylabel("net displacement")
+        ax.set_title(f"displacement per pulse width (Fig. 6), |f_p| = {float(arrays['pulse_height']):g}", fontsize=9)
+        ax.legend(fontsize=7)
+        path = Path(out_dir) / "impulse_scheduling_displacements.png"
+        _save(plt, fig, path)
+        out.append(("displacement table (Fig. 6)", path))
 
     for instance in sorted(rows.instance.unique()):
         panels = []

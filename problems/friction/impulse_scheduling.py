@@ -26,7 +26,6 @@ against a plain step) also overshoot and settling time.
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import functools
 import math
@@ -35,12 +34,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ocsuite.problems.friction import lugre as friction
-from ocsuite.problems.base import Problem
-from ocsuite.problems.cache import cached
-from ocsuite.problems.errors import InputError
-from ocsuite.problems.formulation import PointToPoint, SampledTrajectory, Verification
+from ocsuite.cache import cached
+from ocsuite.errors import InputError
+from ocsuite.formulation import PointToPoint, SampledTrajectory, Verification
 from ocsuite.problems.instances import Instance, check_count, file_schema, key_path, merged_instances
 
+INSTANCE_FILE = "impulse_scheduling.toml"  # the bundled instance file
 NAME = "impulse_scheduling"
 # bump when the model, a formulation or the verification changes: rows carry it in formulation_version
 FORMULATION_VERSION = 4
@@ -462,7 +461,14 @@ def verify(instance: Instance, formulation: str, x: np.ndarray, given: ControlDa
     band = 0.02 * abs(step)
     far = np.flatnonzero(np.abs(error) > band)
     metrics["settling_2pct_s"] = float(t[far[-1]]) if len(far) and far[-1] < len(t) - 1 else (0.0 if not len(far) else math.nan)
-    artifacts = {} if is_draw(instance.name) else {"t": t, "position": positions, "reference": reference, "inputs": inputs}
+    artifacts = {}
+    if not is_draw(instance.name):
+        # the response, and the displacement table the controllers used (Fig. 6), for the figures
+        d = _design(instance)
+        artifacts = {"t": t, "position": positions, "reference": reference, "inputs": inputs,
+                     "table_widths_ms": d["widths"] * d["sample"] * 1e3, "table": d["table"], "table_seen": d["table_seen"],
+                     "table_first_plastic": np.array(d["usable"][0]), "table_d1_d2": np.array([d["d1"], d["d2"]]),
+                     "pulse_height": np.array(float(instance.data["controller"]["pulse_height"]))}
     return Verification(verified=bool(valid), objective=final, primal_residual=0.0 if valid else 1.0,
                         metrics=metrics, artifacts=artifacts)
 
@@ -496,49 +502,3 @@ def pd_index(frame):
     import pandas as pd
 
     return pd.MultiIndex.from_frame(frame)
-
-
-class ImpulseScheduling(Problem):
-    name = NAME
-    formulation_version = FORMULATION_VERSION
-    motion_kind = MOTION_KIND
-    schema = SCHEMA
-    instance_files = ("impulse_scheduling.toml",)
-    smoke_instance = "step-0.0003"
-    package_dir = Path(__file__).resolve().parent
-    paper = "van Duin, Cook, Li and Alici"
-    expand = staticmethod(expand)
-    formulations = staticmethod(formulations)
-    formulation_key = staticmethod(formulation_key)
-    objective_sense = staticmethod(objective_sense)
-    build = staticmethod(build)
-    smooths = "reference"
-    reference_motion = staticmethod(reference_motion)
-    derive = staticmethod(derive)
-
-    formulation_kinds = staticmethod(formulation_kinds)
-
-    def data(self, instance, formulation, reference=None):
-        return data(instance, formulation, reference)
-
-    def verify(self, instance, formulation, x, data=None):
-        return verify(instance, formulation, x, data)
-
-    def claims(self):
-        from ocsuite.problems.friction.claims import CLAIMS
-
-        return CLAIMS
-
-    def report_blocks(self, frame):
-        from ocsuite.benchmarks.document import Heading
-        from ocsuite.problems.friction.report import impulse_table
-
-        return [Heading(3, "Controllers"), *impulse_table(frame)]
-
-    def figures(self, frame, run_dir, out_dir):
-        from ocsuite.problems.friction.figures import impulse_scheduling
-
-        return impulse_scheduling(frame, run_dir, out_dir)
-
-
-PROBLEM = ImpulseScheduling()

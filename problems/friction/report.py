@@ -7,9 +7,9 @@ import math
 
 import pandas as pd
 
-from ocsuite.benchmarks import document
+from ocsuite import document
 from ocsuite.problems.friction.impulse_scheduling import is_draw
-from ocsuite.benchmarks.document import Text, fmt as _fmt
+from ocsuite.document import Text, fmt as _fmt
 
 def impulse_table(frame: pd.DataFrame) -> list:
     """Per controller: the single instances, and the Monte-Carlo draws aggregated
@@ -56,7 +56,7 @@ def displacement_table(frame: pd.DataFrame) -> list:
 
     if "metric_d1" not in frame or frame.empty:
         return []
-    instance = next(i for i in load_instance_file(bundled_file(im.PROBLEM.instance_files[0])) if i.name == "paper-step")
+    instance = next(i for i in load_instance_file(bundled_file(im.INSTANCE_FILE)) if i.name == "paper-step")
     d = im.design(tuple(sorted(instance.data["controller"].items())))
     rows = []
     plastic = set(d["usable"].tolist())

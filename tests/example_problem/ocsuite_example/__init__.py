@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ocsuite.problems.base import Problem
-from ocsuite.problems.formulation import NLP, NLPData, Verification
+from ocsuite.formulation import NLP, NLPData, Verification
 from ocsuite.problems.instances import Instance, file_schema
 
 _point = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}

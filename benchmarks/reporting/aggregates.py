@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ocsuite.solvers.base import SUCCESS_STATUSES
+from ocsuite.backend import SUCCESS_STATUSES
 
 SHIFT_S = 1e-3
 # rows that are no attempt of the backend: it is not installed, or the smoother had nothing to do

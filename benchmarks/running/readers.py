@@ -6,7 +6,7 @@ are read here and nowhere else, so every command (``run --resume``, ``report``,
 
 - a file it cannot use (empty, not text, not JSON or CSV or Parquet, cut short, of
   another schema version, a key or a column missing or of the wrong type) is refused
-  with one line (:class:`~ocsuite.problems.errors.InputError`) naming the file and what
+  with one line (:class:`~ocsuite.errors.InputError`) naming the file and what
   is wrong;
 - a file it can use in part goes on without the bad part and warns once on stderr,
   counting what it left out: the bad lines of ``rows.jsonl`` (not JSON, cut off by a
@@ -27,9 +27,9 @@ from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ocsuite.benchmarks.records import NUMBER_COLUMNS, SCHEMA_VERSION, Case, Source
-from ocsuite.problems.errors import InputError, one_line
-from ocsuite.solvers.base import STATUSES
+from ocsuite.benchmarks.running.records import NUMBER_COLUMNS, SCHEMA_VERSION, Case, Source
+from ocsuite.errors import InputError, one_line
+from ocsuite.backend import STATUSES
 
 if TYPE_CHECKING:
     import pandas as pd

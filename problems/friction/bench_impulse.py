@@ -1,6 +1,6 @@
 """Benchmark: the LuGre simulator against scipy's Radau, and the Monte Carlo on 2 workers.
 
-    python -m ocsuite.benchmarks.bench_impulse [--repeats 20] [--draws 1000] [--jobs 2]
+    python -m ocsuite.problems.friction.bench_impulse [--repeats 20] [--draws 1000] [--jobs 2]
 
 1. A 0.3 s closed-loop run (the PID + impulse controller on the paper's 0.001 rad step):
    its input sequence is re-simulated by the numba RK4 plant (median and min of
@@ -30,11 +30,11 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from ocsuite import solvers  # noqa: E402
-from ocsuite.benchmarks.runner import run_local  # noqa: E402
-from ocsuite.benchmarks.records import Case  # noqa: E402
-from ocsuite.benchmarks.store import Instances, RunStore  # noqa: E402
-from ocsuite.benchmarks.suite import case_id  # noqa: E402
+from ocsuite import registry  # noqa: E402
+from ocsuite.benchmarks.running.runner import run_local  # noqa: E402
+from ocsuite.benchmarks.running.records import Case  # noqa: E402
+from ocsuite.benchmarks.running.store import Instances, RunStore  # noqa: E402
+from ocsuite.benchmarks.running.suite import case_id  # noqa: E402
 from ocsuite.problems.friction import lugre as friction  # noqa: E402
 from ocsuite.problems.friction import impulse_scheduling as im  # noqa: E402
 from ocsuite.problems.instances import bundled_file, load_instance_file  # noqa: E402
@@ -51,7 +51,7 @@ def main() -> None:
     instances = load_instance_file(bundled_file("impulse_scheduling.toml"))
     paper = next(i for i in instances if i.name == "paper-step")
     short = dataclasses.replace(paper, data={**paper.data, "horizon_s": 0.3})
-    built = solvers.get_backend("pid-impulse").build(im.build(short, "closed-loop"), "default")
+    built = registry.get_backend("pid-impulse").build(im.build(short, "closed-loop"), "default")
     data = im.data(short, "closed-loop")
     _, inputs = im.replay(short, built.solve(data).x.reshape(-1, 3), data.reference)
 

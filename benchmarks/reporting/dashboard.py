@@ -17,9 +17,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from ocsuite.benchmarks.aggregates import NOT_ATTEMPTED
-from ocsuite.benchmarks.figures import CONVERGENCE_PANELS, backend_colour, commit_label, convergence_histories
-from ocsuite.solvers.base import SUCCESS_STATUSES
+from ocsuite.benchmarks.reporting.aggregates import NOT_ATTEMPTED
+from ocsuite.benchmarks.reporting.figures import CONVERGENCE_PANELS, backend_colour, commit_label, convergence_histories
+from ocsuite.backend import SUCCESS_STATUSES
 
 SCRIPT = Path(__file__).with_name("dashboard.js")
 PLOTS = ("profile", "times", "success", "objectives", "trend")

@@ -1,5 +1,6 @@
 """The claims table: the claims each registered problem checks (``Problem.claims``), the
-paper's value, the suite's value, a verdict; and the helpers the paper packages use.
+paper's value, the suite's value, a verdict (the claim record and the helpers a paper
+package writes its claims with are in :mod:`ocsuite.claims`).
 
 Each claim names where the paper makes it, states it, gives the printed value, and
 computes the suite's value from a run's rows (or from the model where the claim is a
@@ -10,43 +11,10 @@ each claim; nothing here is tuned to make a claim hold.
 
 from __future__ import annotations
 
-from fnmatch import fnmatchcase
-
 import pandas as pd
 
-from ocsuite.benchmarks import document
-
-
-def rows_of(frame: pd.DataFrame, problem: str, instance: str, *, formulations: tuple[str, ...] = (),
-          backend: str | None = None, smoother: str = "none", successful: bool = True) -> pd.DataFrame:
-    """Rows of one problem whose instance matches the glob ``instance`` (successful ones by default).
-
-    A successful row counts for a claim only if it passed the instance file's own
-    tolerances (``tolerance_scale`` at most 1): a settings profile judged more loosely
-    (the QP solvers' ``default``, at what their own defaults promise) ranks solvers, it
-    does not support a paper's claim."""
-    rows = frame[frame["problem"] == problem]
-    rows = rows[rows["instance"].isin([name for name in rows["instance"].unique() if fnmatchcase(name, instance)])]
-    if smoother is not None:
-        rows = rows[rows["smoother"] == smoother]
-    if formulations:
-        rows = rows[rows["formulation"].isin(formulations)]
-    if backend is not None:
-        rows = rows[rows["backend"] == backend]
-    if not successful:
-        return rows
-    rows = rows[rows["success"]]
-    if "tolerance_scale" in rows:
-        rows = rows[rows["tolerance_scale"].fillna(1.0) <= 1.0]
-    return rows
-
-
-def has_metrics(rows: pd.DataFrame, *metrics: str) -> bool:
-    return len(rows) > 0 and all(f"metric_{m}" in rows and rows[f"metric_{m}"].notna().any() for m in metrics)
-
-
-def fmt(value: float) -> str:
-    return f"{value:.4g}"
+from ocsuite.benchmarks.reporting import document
+from ocsuite.claims import SCOPES
 
 
 def _verdict(result: tuple[str, bool] | None) -> tuple[str, str]:
@@ -109,8 +77,6 @@ def claims_table(frame: pd.DataFrame) -> document.Table:
 
 def scope_counts(claims: pd.DataFrame) -> dict[str, dict[str, int]]:
     """Per scope, the verdict counts of a claims table (as written to ``tables/claims.csv``)."""
-    from ocsuite.problems.base import SCOPES
-
     out = {}
     for scope in SCOPES:
         verdicts = claims.loc[claims["scope"] == scope, "reproduced"].value_counts() if "scope" in claims else pd.Series(dtype=int)

@@ -19,7 +19,7 @@ import socket
 import sys
 from pathlib import Path
 
-from ocsuite.problems.errors import InputError
+from ocsuite.errors import InputError
 
 LOCK_FILE = "run.lock"
 _held: dict[Path, int] = {}  # run directory (resolved) -> descriptor of its locked file, in this process

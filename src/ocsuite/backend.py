@@ -1,4 +1,6 @@
-"""The uniform backend signature, the settings profiles and the result a backend hands back.
+"""The backend interface: the uniform signature, the settings profiles, the result a
+backend hands back, and the smoother interface. Backend families (``ocsuite.solvers``, a
+paper's controllers, a plugin's module) import this module and nothing above it.
 
 A backend accepts formulation kinds, never a paper problem. ``build`` is called once
 per solver group (formulation and settings profile); the returned solver's ``solve``
@@ -12,16 +14,29 @@ qpbenchmark pairs its solver settings with a tolerance.
 
 from __future__ import annotations
 
+import abc
 import importlib.util
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Literal, Protocol, get_args
 
 import numpy as np
 
+from ocsuite.formulation import FORMULATION_KINDS
+
+if TYPE_CHECKING:
+    from ocsuite.formulation import SampledTrajectory
+
+#: A row's status. ``optimal``/``feasible``: the backend's word that it solved the case
+#: (the problem's own check decides ``success``); ``time_limit``: the solver stopped itself
+#: at the case's time limit; ``timeout``: the worker was stopped at it; ``skipped``: the
+#: backend declined the formulation (:meth:`Backend.skip`) and the case did not run.
+Status = Literal["optimal", "feasible", "infeasible", "max_iter", "time_limit", "timeout", "crashed",
+                 "error", "unavailable", "skipped"]
+STATUSES: tuple[str, ...] = get_args(Status)
 SUCCESS_STATUSES = ("optimal", "feasible")  # a backend's word that it solved the case
-STATUSES = (*SUCCESS_STATUSES, "infeasible", "max_iter", "timeout", "crashed",
-            "error", "unavailable", "skipped")
-SETTINGS = ("default", "high_accuracy")
+#: A settings profile: the solvers' own defaults, or tight tolerances.
+Settings = Literal["default", "high_accuracy"]
+SETTINGS: tuple[str, ...] = get_args(Settings)
 
 
 @dataclass(frozen=True)
@@ -39,8 +54,12 @@ class Profile:
 
 @dataclass
 class SolveResult:
+    """What one solve hands back: the answer (None where the solver has none), the status
+    mapped onto :data:`Status`, the solver's own status text, its iteration count and its own
+    time, and a message (a failure's whole text; the row keeps it)."""
+
     x: np.ndarray | None
-    status: str
+    status: Status
     backend_status: str
     iterations: int | None = None
     backend_time_s: float | None = None
@@ -74,9 +93,11 @@ class BuiltSolver(Protocol):
     def solve(self, data: Any) -> SolveResult: ...
 
 
-class Backend:
+class Backend(abc.ABC):
     """Base class: ``name``, accepted ``kinds``, the Python packages it needs, and its
     family's settings table (``profiles``, keyed by profile, options under ``options_key``).
+    A subclass must set ``name`` and ``kinds`` and implement :meth:`build`; registration
+    refuses one that does not, naming the member (:func:`check_backend_members`).
 
     ``warm_start`` says whether a built solver carries state from one ``solve`` to the
     next (a hot-started active set): the worker then solves each case once, untimed,
@@ -90,6 +111,9 @@ class Backend:
     profiles: dict[str, Profile] = {}
     options_key: str = ""
     warm_start: bool = False
+    #: the backend's colour in every figure (an entry of :data:`ocsuite.plotting.PALETTE`);
+    #: empty: one of the palette's spare entries, by a hash of the name
+    colour: str = ""
 
     def available(self) -> bool:
         return all(importlib.util.find_spec(p) is not None for p in self.packages)
@@ -110,8 +134,24 @@ class Backend:
         profile = self.profiles.get(settings)
         return profile.tolerance_scale if profile is not None else 1.0
 
-    def build(self, formulation: Any, settings: str) -> BuiltSolver:  # pragma: no cover
-        raise NotImplementedError
+    @abc.abstractmethod
+    def build(self, formulation: Any, settings: str) -> BuiltSolver:
+        """A solver for one built formulation (one of ``kinds``) under a settings profile;
+        its ``solve(data)`` is then called once per case of the group."""
+
+
+def check_backend_members(backend: Backend) -> list[str]:
+    """What a backend lacks, one line each (empty: it can be registered)."""
+    out = []
+    if not isinstance(getattr(backend, "name", None), str) or not backend.name:
+        out.append("member name: expected a non-empty string")
+    kinds = getattr(backend, "kinds", None)
+    if not isinstance(kinds, tuple) or not kinds:
+        out.append("member kinds: expected a non-empty tuple of formulation kinds")
+    elif not set(kinds) <= FORMULATION_KINDS:
+        out.append(f"member kinds: {sorted(set(kinds) - FORMULATION_KINDS)} not formulation kinds "
+                   f"(expected some of {', '.join(sorted(FORMULATION_KINDS))})")
+    return out
 
 
 class NLPBackend(Backend):
@@ -119,8 +159,9 @@ class NLPBackend(Backend):
 
     kinds = ("nlp", "nlp-sequence")
 
-    def build_nlp(self, nlp: Any, settings: str) -> BuiltSolver:  # pragma: no cover
-        raise NotImplementedError
+    @abc.abstractmethod
+    def build_nlp(self, nlp: Any, settings: str) -> BuiltSolver:
+        """A solver for one :class:`~ocsuite.formulation.NLP`."""
 
     def build(self, formulation: Any, settings: str) -> BuiltSolver:
         if formulation.kind == "nlp-sequence":
@@ -168,3 +209,19 @@ class SequenceSolver:
             backend_status=f"{data.count - len(bad)}/{data.count} steps solved",
             iterations=iterations, backend_time_s=backend_time, message=message,
         )
+
+
+class Smoother(abc.ABC):
+    """Turns a problem's motion (``point-to-point`` or ``path``) into a sampled trajectory;
+    registered in ``SMOOTHERS`` lists under the entry-point group ``ocsuite.smoothers``."""
+
+    name: str = ""
+    kinds: tuple[str, ...] = ()
+    packages: tuple[str, ...] = ()
+
+    def available(self) -> bool:
+        return all(importlib.util.find_spec(p) is not None for p in self.packages)
+
+    @abc.abstractmethod
+    def smooth(self, motion) -> SampledTrajectory | None:
+        """The sampled trajectory of ``motion`` (None: nothing to smooth)."""

@@ -1,8 +1,5 @@
-"""A report as a list of blocks, written as Markdown, as CSV tables and as one HTML page.
-
-Blocks are headings, paragraphs (lines that start with ``- `` are list items), tables
-(a data frame of display strings with a file name) and figures (a PNG beside the
-report). Each writer is a pure function of the blocks, so the same blocks give the
+"""A report as a list of blocks (:mod:`ocsuite.document`), written as Markdown, as CSV
+tables and as one HTML page. Each writer is a pure function of the blocks, so the same blocks give the
 same bytes. The HTML page is self-contained: its style is inline and its figures are
 embedded as data URIs, so it can be mailed or uploaded as one file.
 """
@@ -10,49 +7,14 @@ embedded as data URIs, so it can be mailed or uploaded as one file.
 from __future__ import annotations
 
 import base64
-import math
 import html
 import re
-from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import quote
 
 import pandas as pd
 
-
-@dataclass(frozen=True)
-class Heading:
-    level: int
-    text: str
-
-
-@dataclass(frozen=True)
-class Text:
-    text: str
-
-
-@dataclass(frozen=True)
-class Table:
-    name: str  # file name of its CSV, without the extension
-    frame: pd.DataFrame
-
-
-@dataclass(frozen=True)
-class Figure:
-    title: str
-    path: Path
-
-
-def fmt(value, digits: int = 4) -> str:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "-"
-    if isinstance(value, float):
-        return f"{value:.{digits}g}"
-    return str(value)
-
-
-def table(name: str, header: list[str], rows: list[list[str]]) -> Table:
-    return Table(name, pd.DataFrame(rows, columns=header, dtype=object))
+from ocsuite.document import Figure, Heading, Table, Text, fmt, table  # noqa: F401 (the blocks, for the harness)
 
 
 # what Markdown could read as an HTML tag or entity: `&`, and `<` or `>` unless part of a
@@ -166,12 +128,12 @@ def _html_table(t: Table) -> str:
                      + "".join(f"<td>{html.escape(str(v))}</td>" for v in row) + "</tr>"
                      for row in t.frame.itertuples(index=False))
     name = html.escape(t.name)
-    table = (f'<div class="table"><input class="filter" type="search" placeholder="filter rows" aria-label="filter {name}"> '
-             f'<span class="count"></span>\n<table data-name="{name}">\n<thead><tr>{head}</tr></thead>\n<tbody>\n{body}\n</tbody>\n'
-             "</table></div>")
+    html_table = (f'<div class="table"><input class="filter" type="search" placeholder="filter rows" aria-label="filter {name}"> '
+                  f'<span class="count"></span>\n<table data-name="{name}">\n<thead><tr>{head}</tr></thead>\n<tbody>\n{body}\n</tbody>\n'
+                  "</table></div>")
     if len(t.frame) > LONG_TABLE:
-        return f"<details><summary>{name}: {len(t.frame)} rows</summary>\n{table}\n</details>"
-    return table
+        return f"<details><summary>{name}: {len(t.frame)} rows</summary>\n{html_table}\n</details>"
+    return html_table
 
 
 def _anchor(index: int) -> str:
@@ -180,7 +142,7 @@ def _anchor(index: int) -> str:
 
 def _dashboard(data: dict) -> str:
     """The selectors, one box per plot, and the scripts: Plotly, the figures' data, the page's code."""
-    from ocsuite.benchmarks.dashboard import plotly_js, script_json
+    from ocsuite.benchmarks.reporting.dashboard import plotly_js, script_json
 
     selects = "".join(f'<label>{label} <select id="select-{key}"></select></label>'
                       for key, label in (("problem", "problem"), ("settings", "settings"), ("backend", "backend")))
@@ -229,7 +191,7 @@ def to_html(blocks: list, title: str, dashboard: dict | None = None) -> str:
     if open_section:
         body.append("</section>")
     if dashboard is not None:
-        from ocsuite.benchmarks.dashboard import SCRIPT
+        from ocsuite.benchmarks.reporting.dashboard import SCRIPT
 
         body.append(f"<script>{SCRIPT.read_text()}</script>")
     nav = f"<nav><ul>{''.join(toc)}</ul></nav>" if toc else ""

@@ -17,13 +17,13 @@ import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ocsuite import solvers
-from ocsuite.benchmarks.records import Case, Source
+from ocsuite import registry
+from ocsuite.benchmarks.running.records import Case, Source
 from ocsuite.problems import get_problem
-from ocsuite.problems.errors import InputError
+from ocsuite.errors import InputError
 from ocsuite.problems.instances import (Instance, bundled_file, bundled_files, current_limits, limit_error,
                                         load_instance_file, read_toml, validate)
-from ocsuite.solvers.base import SETTINGS
+from ocsuite.backend import SETTINGS
 
 SUITE_DIR = Path(__file__).resolve().parent
 DEFAULT_SUITE = "smoke"
@@ -117,8 +117,8 @@ def check_selection(sel: Selection) -> None:
         if names is not None and any(not n for n in names):
             raise InputError(f"{flag}: expected a non-empty name")
 
-    _check_names("--backend", sel.backends, sorted(solvers.backends()), "backend")
-    _check_names("--smoother", sel.smoothers, sorted(solvers.smoother_registry()), "smoother")
+    _check_names("--backend", sel.backends, sorted(registry.backends()), "backend")
+    _check_names("--smoother", sel.smoothers, sorted(registry.smoother_registry()), "smoother")
     _check_names("--settings", sel.settings, list(SETTINGS), "settings profile")
     _check_names("--problem", sel.problems, problem_names(), "problem")
 
@@ -147,8 +147,8 @@ def expand_entry(instances: list[Instance], entry: dict, sel: Selection,
     """The cases of one entry; ``planned`` cases before it count towards the limit of cases
     per run; ``convergence``: the cases of the entry's first smoother (``none`` in the
     bundled suites) record their convergence histories."""
-    all_backends = sorted(solvers.backends())
-    all_smoothers = sorted(solvers.smoother_registry())
+    all_backends = sorted(registry.backends())
+    all_smoothers = sorted(registry.smoother_registry())
     backend_names = entry.get("backends", all_backends)
     smoother_names = entry.get("smoothers", all_smoothers)
     _check_names(f"{where}.backends", backend_names, all_backends, "backend")
@@ -173,8 +173,8 @@ def expand_entry(instances: list[Instance], entry: dict, sel: Selection,
         key = (problem.name, formulation)
         if key not in pairs:
             kinds = problem.formulation_kinds(formulation)
-            pairs[key] = ([b for b in backend_names if kinds & set(solvers.get_backend(b).kinds)],
-                          [s for s in smoother_names if problem.motion_kind in solvers.get_smoother(s).kinds])
+            pairs[key] = ([b for b in backend_names if kinds & set(registry.get_backend(b).kinds)],
+                          [s for s in smoother_names if problem.motion_kind in registry.get_smoother(s).kinds])
         return pairs[key]
 
     cases = []

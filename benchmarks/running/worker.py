@@ -32,11 +32,11 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ocsuite import solvers
-from ocsuite.benchmarks.records import Case, Row
+from ocsuite import registry
+from ocsuite.benchmarks.running.records import Case, Row
 from ocsuite.problems import get_problem
 from ocsuite.problems.instances import Instance
-from ocsuite.solvers.base import Convergence, SolveResult
+from ocsuite.backend import Convergence, SolveResult
 
 MAX_STORED_SAMPLES = 1000  # of a smoothed trajectory kept for the figures (scores use every sample)
 
@@ -121,7 +121,7 @@ def run_repeats(cases: list[Case], instance: Instance, cache: Cache,
     results: list[SolveResult | None] = [None] * len(rows)
     if setup is not None:
         solver, data = setup.solver, setup.data
-        reset = getattr(solver, "reset", None)  # optional: see ocsuite.solvers.base.BuiltSolver
+        reset = getattr(solver, "reset", None)  # optional: see ocsuite.backend.BuiltSolver
         for k, row in enumerate(rows):
             if k:
                 mark(k)
@@ -188,8 +188,8 @@ def _history_arrays(setup: _Setup, case: Case, history: Convergence) -> dict[str
 def _prepare(case: Case, instance: Instance, cache: Cache, rows: list[Row]) -> _Setup | None:
     """The solver (built and warmed up at the group's first case that needs it) and the
     data of a case; None when the rows are already final (unavailable, skipped)."""
-    backend = solvers.backends().get(case.backend)
-    smoother = solvers.smoother_registry().get(case.smoother)
+    backend = registry.backends().get(case.backend)
+    smoother = registry.smoother_registry().get(case.smoother)
 
     def every(**fields) -> None:
         for row in rows:

@@ -31,9 +31,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from ocsuite.benchmarks import document
-from ocsuite.benchmarks.document import Heading, Text
-from ocsuite.benchmarks.store import RunData, load_run
+from ocsuite.benchmarks.reporting import document
+from ocsuite.benchmarks.reporting.document import Heading, Text
+from ocsuite.benchmarks.running.store import RunData, load_run
 
 KEY = ["problem", "instance", "formulation", "backend", "settings", "smoother"]
 CHECKS = ("time", "success", "objective", "status", "missing")

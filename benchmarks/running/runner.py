@@ -31,8 +31,8 @@ from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Callable, Iterator
 
-from ocsuite.benchmarks.store import Instances, RunStore
-from ocsuite.benchmarks.records import Case, Row
+from ocsuite.benchmarks.running.store import Instances, RunStore
+from ocsuite.benchmarks.running.records import Case, Row
 
 log = logging.getLogger("ocsuite")
 
@@ -69,13 +69,13 @@ def _worker_main(conn, plugins: list[str], output_path: str | None, progress) ->
         signal.signal(signum, signal.SIG_IGN)
     if output_path:
         redirect_c_output(output_path)
-    from ocsuite import solvers
-    from ocsuite.benchmarks.worker import Cache, run_repeats
+    from ocsuite import registry
+    from ocsuite.benchmarks.running.worker import Cache, run_repeats
 
     def mark(index: int) -> None:
         progress[0], progress[1] = index, time.monotonic()
 
-    solvers.load_plugins(plugins)
+    registry.load_plugins(plugins)
     cache = Cache()
     while True:
         try:
@@ -269,7 +269,7 @@ class CaseQueue:
 def _context():
     if sys.platform.startswith("linux"):
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["ocsuite.benchmarks.worker"])
+        ctx.set_forkserver_preload(["ocsuite.benchmarks.running.worker"])
         return ctx
     return mp.get_context("spawn")
 

@@ -45,12 +45,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ocsuite.benchmarks.lock import LOCK_FILE, check_free, hold, release
-from ocsuite.benchmarks.readers import (HISTORY_COLUMNS, Matrix, bad_lines_left_out, check_table, read_matrix, read_results_table, read_row_lines,
+from ocsuite.benchmarks.running.lock import LOCK_FILE, check_free, hold, release
+from ocsuite.benchmarks.running.readers import (HISTORY_COLUMNS, Matrix, bad_lines_left_out, check_table, read_matrix, read_results_table, read_row_lines,
                                         read_run_info, warn)
-from ocsuite.benchmarks.records import CORE_COLUMNS, EXTRA_COLUMNS, NUMBER_COLUMNS, SCHEMA_VERSION, Case, Row, Source, plan_fingerprint
+from ocsuite.benchmarks.running.records import CORE_COLUMNS, EXTRA_COLUMNS, NUMBER_COLUMNS, SCHEMA_VERSION, Case, Row, Source, plan_fingerprint
 from ocsuite.problems import get_problem, problem_names
-from ocsuite.problems.errors import InputError
+from ocsuite.errors import InputError
 from ocsuite.problems.instances import Instance, bundled_files, load_instance_file
 
 if TYPE_CHECKING:

@@ -1,6 +1,6 @@
 """Benchmark: nearest-implementable QPs (n = 3 and n = 6), the region map, the n = 6 cone fraction.
 
-    python -m ocsuite.benchmarks.bench_accommodation [--repeats 200]
+    python -m ocsuite.problems.accommodation.bench_accommodation [--repeats 200]
 
 1. Per QP backend: median and min solve time over ``--repeats`` solves of one instance
    with n = 3 (9 coefficients) and one with n = 6 (36), built once and warmed up
@@ -29,8 +29,8 @@ import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from ocsuite import solvers  # noqa: E402
-from ocsuite.benchmarks.runner import c_output_to  # noqa: E402
+from ocsuite import registry  # noqa: E402
+from ocsuite.benchmarks.running.runner import c_output_to  # noqa: E402
 from ocsuite.problems.accommodation import model  # noqa: E402
 from ocsuite.problems.accommodation import region as region  # noqa: E402
 from ocsuite.problems.accommodation import inverse_problem as ia  # noqa: E402
@@ -42,7 +42,7 @@ INSTANCES = {3: "random-n3/seed=200", 6: "random-n6/seed=300"}
 def time_qp(instance, repeats: int) -> list[tuple]:
     qp = ia.build(instance, "nearest")
     rows = []
-    for name, backend in sorted(solvers.backends().items()):
+    for name, backend in sorted(registry.backends().items()):
         if not set(backend.kinds) & {"qp", "least-squares"} or not backend.available():
             continue
         try:

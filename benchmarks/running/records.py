@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from ocsuite.solvers.base import STATUSES, SUCCESS_STATUSES
+from ocsuite.backend import STATUSES, SUCCESS_STATUSES
 
 SCHEMA_VERSION = 2
 

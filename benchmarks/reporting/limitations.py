@@ -19,10 +19,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from ocsuite.benchmarks import document
-from ocsuite.benchmarks.aggregates import NOT_ATTEMPTED
+from ocsuite.benchmarks.reporting import document
+from ocsuite.benchmarks.reporting.aggregates import NOT_ATTEMPTED
 from ocsuite.problems.instances import read_toml, validate
-from ocsuite.solvers.base import SUCCESS_STATUSES
+from ocsuite.backend import SUCCESS_STATUSES
 
 CAUSES = ("solver", "formulation", "suite")
 _patterns = {"type": "array", "minItems": 1, "items": {"type": "string", "minLength": 1}}

@@ -1,7 +1,7 @@
 """Benchmark: slider planning on the 360-point circle, per backend and formulation.
 
-    python -m ocsuite.benchmarks.bench_planning [--repeats 3] [--instance circle-360]
-    python -m ocsuite.benchmarks.bench_planning --transcription-scaling [--repeats 5] [--rounds 3]
+    python -m ocsuite.problems.cable_robot.bench_planning [--repeats 3] [--instance circle-360]
+    python -m ocsuite.problems.cable_robot.bench_planning --transcription-scaling [--repeats 5] [--rounds 3]
 
 For every available backend that accepts a formulation: build once, one untimed warm-up
 solve of the whole path, then ``--repeats`` timed solves; prints the median and min of
@@ -27,8 +27,8 @@ import argparse  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 
-from ocsuite import solvers  # noqa: E402
-from ocsuite.benchmarks.runner import c_output_to  # noqa: E402
+from ocsuite import registry  # noqa: E402
+from ocsuite.benchmarks.running.runner import c_output_to  # noqa: E402
 from ocsuite.problems.cable_robot import slider_planning as sp  # noqa: E402
 from ocsuite.problems.instances import bundled_file, load_instance_file  # noqa: E402
 
@@ -48,13 +48,13 @@ SCALING_BACKENDS = ("casadi-fatrop", "casadi-ipopt", "casadi-sqpmethod-hpipm")
 
 def transcription_scaling(repeats: int, rounds: int, names: list[str] | None) -> None:
     plans = {i.name: i for i in load_instance_file(bundled_file("slider_planning.toml"))}
-    names = [b for b in names or SCALING_BACKENDS if solvers.get_backend(b).available()]
+    names = [b for b in names or SCALING_BACKENDS if registry.get_backend(b).available()]
     built, medians = {}, {}
     for inst in (plans["circle-36"], plans["circle-360"]):
         for name in names:
             with c_output_to(os.devnull):
                 t = time.perf_counter()
-                solver = solvers.get_backend(name).build(sp.build(inst, "transcription"), "default")
+                solver = registry.get_backend(name).build(sp.build(inst, "transcription"), "default")
                 build = time.perf_counter() - t
                 solver.solve(sp.data(inst, "transcription"))  # warm-up, untimed
             built[inst.name, name] = (inst, solver, build)
@@ -113,7 +113,7 @@ def main() -> None:
     for formulation in sp.FORMULATIONS:
         kinds = sp.formulation_kinds(formulation)
         rows = []
-        for name, backend in sorted(solvers.backends().items()):
+        for name, backend in sorted(registry.backends().items()):
             if not kinds & set(backend.kinds) or not backend.available() or (args.backend and name not in args.backend):
                 continue
             with c_output_to(os.devnull):
@@ -137,7 +137,7 @@ def main() -> None:
     name, _, _, _, result, _ = best_sequence
     motion = sp.motion(inst, "rate-limited", result.x)
     for smoother in ("toppra", "ruckig"):
-        times, trajectory = timed(lambda: solvers.get_smoother(smoother).smooth(motion), args.repeats)
+        times, trajectory = timed(lambda: registry.get_smoother(smoother).smooth(motion), args.repeats)
         scores = sp.score_motion(inst, "rate-limited", result.x, trajectory)
         print(f"smoother {smoother:7s} on the rate-limited path of {name}: median {statistics.median(times):.3f} s, "
               f"min {min(times):.3f} s; |v|/V {scores['velocity_limit_ratio']:.4f}, |a|/A "

@@ -35,9 +35,9 @@ from typing import Callable
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from ocsuite.benchmarks.records import Case, Row
-from ocsuite.benchmarks.runner import CaseQueue, RunStats, c_output_to
-from ocsuite.benchmarks.store import Instances, RunStore
+from ocsuite.benchmarks.running.records import Case, Row
+from ocsuite.benchmarks.running.runner import CaseQueue, RunStats, c_output_to
+from ocsuite.benchmarks.running.store import Instances, RunStore
 from ocsuite.problems.instances import Instance
 
 
@@ -81,11 +81,11 @@ def run_repeats_task(cases: list[Case], instance: Instance, plugins: list[str], 
     global _worker_cache
     from distributed import get_worker
 
-    from ocsuite import solvers
-    from ocsuite.benchmarks.worker import Cache, run_repeats
+    from ocsuite import registry
+    from ocsuite.benchmarks.running.worker import Cache, run_repeats
 
     if _worker_cache is None:
-        solvers.load_plugins(plugins)
+        registry.load_plugins(plugins)
         _worker_cache = Cache()
     watchdog = _Watchdog(get_worker(), cases)
     watchdog.start()

@@ -1,7 +1,7 @@
 """Benchmark: stiffness shaping solve times over the workspace grid, and runner overhead.
 
-    python -m ocsuite.benchmarks.bench_stiffness [--repeats 20] [--overhead-cases 200]
-    python -m ocsuite.benchmarks.bench_stiffness --verification [--rounds 3] [--repeats 20]
+    python -m ocsuite.problems.cable_robot.bench_stiffness [--repeats 20] [--overhead-cases 200]
+    python -m ocsuite.problems.cable_robot.bench_stiffness --verification [--rounds 3] [--repeats 20]
 
 1. Per backend: one parametric solver built once for the maximum-stiffness
    formulation (eq. 10), one untimed warm-up per grid point, then ``--repeats`` timed
@@ -36,12 +36,12 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 from unittest import mock  # noqa: E402
 
-from ocsuite import solvers  # noqa: E402
-from ocsuite.benchmarks.runner import c_output_to, run_local  # noqa: E402
-from ocsuite.benchmarks.records import Case  # noqa: E402
-from ocsuite.solvers.base import SUCCESS_STATUSES  # noqa: E402
-from ocsuite.benchmarks.store import Instances, RunStore  # noqa: E402
-from ocsuite.benchmarks.suite import case_id  # noqa: E402
+from ocsuite import registry  # noqa: E402
+from ocsuite.benchmarks.running.runner import c_output_to, run_local  # noqa: E402
+from ocsuite.benchmarks.running.records import Case  # noqa: E402
+from ocsuite.backend import SUCCESS_STATUSES  # noqa: E402
+from ocsuite.benchmarks.running.store import Instances, RunStore  # noqa: E402
+from ocsuite.benchmarks.running.suite import case_id  # noqa: E402
 from ocsuite.problems.cable_robot import stiffness_shaping as ss  # noqa: E402
 from ocsuite.problems.cable_robot.model import CableRobot  # noqa: E402
 from ocsuite.problems.instances import bundled_file, load_instance_file  # noqa: E402
@@ -55,7 +55,7 @@ def grid_instances():
 
 
 def time_backend(name: str, grid, repeats: int) -> dict:
-    backend = solvers.get_backend(name)
+    backend = registry.get_backend(name)
     t = time.perf_counter()
     solver = backend.build(ss.build(grid[0], FORMULATION), "default")
     build = time.perf_counter() - t
@@ -92,7 +92,7 @@ def runner_overhead(backend: str, grid, cases: int) -> list[float]:
 def smoothed_cases() -> list[tuple]:
     """(instance, formulation, answer, Ruckig trajectory) of the smoke suite's stiffness
     cases with a motion (``centre-*``, ``directional-*``), solved by Ipopt."""
-    backend, ruckig = solvers.get_backend("casadi-ipopt"), solvers.smoother_registry()["ruckig"]
+    backend, ruckig = registry.get_backend("casadi-ipopt"), registry.smoother_registry()["ruckig"]
     cases = []
     for inst in load_instance_file(bundled_file("stiffness_shaping.toml")):
         if inst.name.startswith(("centre-", "directional-")):
@@ -149,7 +149,7 @@ def main() -> None:
         verification_benchmark(args.rounds, args.repeats)
         return
     grid = grid_instances()
-    names = args.backend or sorted(n for n, b in solvers.backends().items() if "nlp" in b.kinds and b.available())
+    names = args.backend or sorted(n for n, b in registry.backends().items() if "nlp" in b.kinds and b.available())
     print(f"maximum stiffness (eq. 10), {len(grid)} grid points, {args.repeats} timed solves per point, threads pinned to 1")
     with c_output_to(os.devnull):
         rows = [time_backend(name, grid, args.repeats) for name in names]

@@ -25,12 +25,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ocsuite.benchmarks import document
-from ocsuite.benchmarks.aggregates import aggregate_table
-from ocsuite.benchmarks.figures import commit_label
-from ocsuite.benchmarks.readers import HISTORY_COLUMNS, read_history_file, read_history_table, warn
-from ocsuite.benchmarks.store import WriteFailed, load_results, write_text_atomic
-from ocsuite.problems.errors import InputError
+from ocsuite.benchmarks.reporting import document
+from ocsuite.benchmarks.reporting.aggregates import aggregate_table
+from ocsuite.benchmarks.reporting.figures import commit_label
+from ocsuite.benchmarks.running.readers import HISTORY_COLUMNS, read_history_file, read_history_table, warn
+from ocsuite.benchmarks.running.store import WriteFailed, load_results, write_text_atomic
+from ocsuite.errors import InputError
 
 FILE_NAME = "history.csv"
 QUARANTINE_NAME = "history.quarantine.csv"  # the bad rows an append moved out of the table
