@@ -37,6 +37,8 @@ from ocsuite.benchmarks.running.records import Case, Row
 from ocsuite.problems import get_problem
 from ocsuite.problems.instances import Instance
 from ocsuite.backend import Convergence, SolveResult
+from ocsuite.errors import InputError
+from ocsuite.formulation import FormulationError, check_formulation
 
 MAX_STORED_SAMPLES = 1000  # of a smoothed trajectory kept for the figures (scores use every sample)
 
@@ -66,14 +68,21 @@ class Cache:
             self.group = case.group
 
 
-def scaled_tolerances(instance: Instance, scale: float) -> Instance:
-    """The instance with every number of its ``tolerances`` table multiplied by ``scale``
-    (the settings profile's verification tolerance)."""
-    tolerances = instance.data.get("tolerances")
-    if scale == 1.0 or not isinstance(tolerances, dict):
+def scaled_tolerances(instance: Instance, scale: float, key: str | None = "tolerances") -> Instance:
+    """The instance with every number of its tolerances table (``Problem.tolerances_key``)
+    multiplied by ``scale`` (the settings profile's verification tolerance). A problem
+    whose key is None has no such table (its check does not depend on the profile); one
+    whose instance lacks the table it names is refused, never judged at tolerances it did
+    not choose."""
+    if key is None:
         return instance
-    data = {**instance.data, "tolerances": {k: v * scale if isinstance(v, (int, float)) else v
-                                            for k, v in tolerances.items()}}
+    tolerances = instance.data.get(key)
+    if not isinstance(tolerances, dict):
+        raise InputError(f"instance {instance.name}: no {key!r} table of verification tolerances (the problem's "
+                         f"tolerances_key; set it to the table's key, or to None where the check has no tolerance)")
+    if scale == 1.0:
+        return instance
+    data = {**instance.data, key: {k: v * scale if isinstance(v, (int, float)) else v for k, v in tolerances.items()}}
     return Instance(instance.problem, instance.name, data, instance.source)
 
 
@@ -227,14 +236,21 @@ def _prepare(case: Case, instance: Instance, cache: Cache, rows: list[Row]) -> _
         t = time.perf_counter()
         formulation = cache.formulations.get(form_key)
         if formulation is None:
-            formulation = cache.formulations[form_key] = problem.build(instance, formulation_name)
+            formulation = problem.build(instance, formulation_name)
+            checked = time.perf_counter()
+            try:  # the contract of its kind, untimed: a broken formulation is the problem's error, not the backend's
+                check_formulation(formulation, problem.formulation_kinds(formulation_name))
+            except FormulationError as err:
+                raise FormulationError(f"problem {problem.name}: formulation {formulation_name!r} refused: {err}") from None
+            t += time.perf_counter() - checked
+            cache.formulations[form_key] = formulation
         solver = backend.build(formulation, case.settings)
         rows[0].build_time_s = time.perf_counter() - t
         cache.solvers[form_key] = solver
         solver.solve(data)  # untimed warm-up
     elif backend.warm_start:
         solver.solve(data)  # untimed: the timed repeats start from the state this case leaves
-    return _Setup(problem, smoother, solver, data, scaled_tolerances(instance, scale), shapes_reference)
+    return _Setup(problem, smoother, solver, data, scaled_tolerances(instance, scale, problem.tolerances_key), shapes_reference)
 
 
 def _judge(setup: _Setup, case: Case, instance: Instance, row: Row, result: SolveResult) -> None:

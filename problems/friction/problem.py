@@ -25,6 +25,7 @@ class ImpulseScheduling(Problem):
     objective_sense = staticmethod(im.objective_sense)
     build = staticmethod(im.build)
     smooths = "reference"
+    tolerances_key = None  # the closed loop is simulated and scored; no tolerance for a profile to scale
     reference_motion = staticmethod(im.reference_motion)
     derive = staticmethod(im.derive)
 

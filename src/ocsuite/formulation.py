@@ -232,18 +232,28 @@ def _check_stages(nlp: NLP) -> None:
     rows, cols = pattern.get_triplet()
     last = np.full(nlp.g.numel(), -1)
     np.maximum.at(last, np.asarray(rows, int), np.asarray(cols, int))
-    previous = -1
     equality = np.asarray(nlp.lbg, float) == np.asarray(nlp.ubg, float)
+    # a gap block: consecutive equality rows each bringing in a new variable (x_{k+1});
+    # the rows after block b belong to stage k (x_k, u_k) or later, never only to earlier stages
+    frontier, stage_start, block_start, in_block = -1, 0, 0, False
     introducing = []
     for row, column in enumerate(last):
         if column < 0:
             continue
-        if column < previous:
-            raise FormulationError(f"ocp: stage order: constraint {row} involves variables up to {column}, before the "
-                                   f"variable {previous} an earlier constraint reached (order x and g stage by stage)")
-        if column > previous and equality[row]:
+        if column > frontier:
+            if not equality[row]:
+                raise FormulationError(f"ocp: stage order: constraint {row}, an inequality, involves variable {int(column)} "
+                                       "before the gap constraints that bring it in (a stage's gaps come before its path "
+                                       "constraints, stage by stage)")
+            if not in_block:
+                stage_start, block_start, in_block = block_start, frontier + 1, True
             introducing.append((row, int(column)))
-        previous = max(previous, column)
+            frontier = column
+            continue
+        in_block = False
+        if column < stage_start:
+            raise FormulationError(f"ocp: stage order: constraint {row} involves only variables before {stage_start}, of a "
+                                   "stage whose constraints came earlier (order x and g stage by stage)")
     if not introducing:
         return
     f = casadi.Function("jacobian", [nlp.x, nlp.p], [jacobian])
