@@ -17,8 +17,8 @@ b. Runner overhead per row: a ``--cases`` run of a cheap case (``qpsolvers-daqp`
    first and the last tenth of the run (the mean counts work done every so many rows; the
    median, also given as a ratio, is steadier on a busy machine); then the one write of
    the tables at the end.
-c. Fixed cost of the command line: a 1-case ``ocsuite run`` and ``ocsuite list``
-   (subprocess wall time).
+c. Fixed cost of the command line: a 1-case ``ocsuite run``, isolated and ``--in-process``,
+   and ``ocsuite list`` (subprocess wall time).
 d. ``ocsuite report`` of a ``smoke`` run (run once, with ``--jobs 2``, or ``--smoke-run
    DIR``) and of the committed baseline (``results/baseline`` of a checkout, or ``--baseline``):
    with an empty cache (``OCSUITE_CACHE_DIR``, see ``problems/cache.py``), and with the cache
@@ -239,6 +239,8 @@ def main() -> None:
             timed_command(*one, "--out", str(tmp / "one-warm-up"))
             lines.append(("c. ocsuite run, 1 case (subprocess)", "s",
                           [timed_command(*one, "--out", str(tmp / f"one-{k}")) for k in range(args.rounds)]))
+            lines.append(("   the same, --in-process", "s",
+                          [timed_command(*one, "--in-process", "--out", str(tmp / f"in-process-{k}")) for k in range(args.rounds)]))
             lines.append(("   ocsuite list (subprocess)", "s", [timed_command("list") for _ in range(args.rounds)]))
         if "d" not in skip:
             smoke = args.smoke_run

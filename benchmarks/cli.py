@@ -52,19 +52,33 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     listing = sub.add_parser("list", help="problems, instances, backends and smoothers, and whether each is installed",
-                             **_examples("ocsuite list", "ocsuite list --suites"))
-    listing.add_argument("--suites", action="store_true", help="list the bundled suites instead")
+                             **_examples("ocsuite list", "ocsuite list --suites", "ocsuite list --profiles"))
+    shown = listing.add_mutually_exclusive_group()
+    shown.add_argument("--suites", action="store_true", help="list the bundled suites instead")
+    shown.add_argument("--profiles", action="store_true",
+                       help="list each backend's settings profiles instead: per profile, the solver options and the "
+                            "factor on the instance files' verification tolerances it is judged at")
 
     run = sub.add_parser("run", help="run a suite (default: smoke) or instance files",
+                         description="Run a suite (default: smoke) or instance files and write a run directory.\n"
+                                     "A --problem that the default suite has no case of (a plugin's problem) runs that\n"
+                                     "problem's bundled instance files, as --problem-file would; the run's first line says so.",
                          **_examples("ocsuite run --suite nightly --jobs 2",
                                      "ocsuite run --problem stiffness_shaping --backend casadi-ipopt --instance 'centre-*'",
                                      "ocsuite run --problem-file my.toml --out results/runs/mine",
+                                     "ocsuite run --problem-file inverse_accommodation.toml --instance 'paper-*' --backend scipy-lsq",
+                                     "ocsuite run --in-process --problem-file accommodation/inverse_accommodation.toml "
+                                     "--instance random-n3/seed=200 --backend qpsolvers-daqp --smoother none",
                                      "ocsuite run --resume results/runs/20260101T000000Z-1a2b3c"))
     run.add_argument("--suite", help="a bundled suite by name (smoke, paper, nightly: a name without / and without the .toml "
                                      "suffix is always the bundled one, whatever the current directory holds) or the path "
-                                     "of a suite file (default: smoke)")
-    run.add_argument("--problem-file", action="append", metavar="FILE", help="run the instances of this file (repeatable)")
-    run.add_argument("--problem", action="append", help="only these problems (comma list, repeatable)")
+                                     "of a suite file (default: smoke); refused with a --problem it has no case of")
+    run.add_argument("--problem-file", action="append", metavar="FILE",
+                     help="run the instances of this file (repeatable): a path, or a registered problem's bundled "
+                          "instance file by name as suite entries name them (<paper package>/<file>, or the file name alone)")
+    run.add_argument("--problem", action="append",
+                     help="only these problems (comma list, repeatable); one that the default suite has no case of runs "
+                          "its bundled instance files")
     run.add_argument("--instance", action="append", help="only instances matching these glob patterns")
     run.add_argument("--backend", action="append", help="only these backends")
     run.add_argument("--settings", action="append", help="only these settings profiles (default, high_accuracy)")
@@ -82,6 +96,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--shard", metavar="K/N", help="run only the K-th of N slices of the case matrix (whole solver groups, balanced)")
     run.add_argument("--shard-costs", type=Path, metavar="RUN_DIR",
                      help="balance the --shard slices by the case times of this earlier run (default: case counts)")
+    run.add_argument("--in-process", action="store_true",
+                     help="solve in this process, for debugging: no worker processes, no hard time limit, solver output on "
+                          "the terminal, and the first exception a backend, smoother or model raises ends the run with "
+                          "its traceback (rows as in a normal run; executor in-process)")
     defaults = Limits()
     for kind, (what, option) in LIMITED.items():
         run.add_argument(option, type=int, metavar="N", help=f"refuse more than N {what} (default {getattr(defaults, kind)})")
@@ -135,6 +153,8 @@ def cmd_list(args: argparse.Namespace) -> int:
 
     if args.suites:
         return _list_suites()
+    if args.profiles:
+        return _list_profiles()
     print("problems and bundled instances:")
     for path in bundled_instance_files():
         instances = load_instance_file(path)
@@ -161,6 +181,37 @@ def cmd_list(args: argparse.Namespace) -> int:
     print("smoothers:")
     for name, smoother in sorted(registry.smoother_registry().items()):
         print(f"  {name:22s} {'available' if smoother.available() else 'not installed'}")
+    return 0
+
+
+def _option_text(value) -> str:
+    """An option's value as ``ocsuite list --profiles`` prints it: numbers in %g, dicts as {k=v, ...}."""
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}={_option_text(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def _list_profiles() -> int:
+    """Per backend, one line per settings profile: the factor on the verification tolerances
+    and the solver options (Backend.options, Backend.tolerance_scale)."""
+    from ocsuite import registry
+    from ocsuite.backend import SETTINGS
+
+    print("settings profiles: per backend and profile, the factor xF on the instance files' verification tolerances")
+    print("(a row is judged at F times them) and the solver options (a formulation's own solver_options come on top):")
+    backends = sorted(registry.backends().items())
+    scales = {(name, settings): f"x{backend.tolerance_scale(settings):g}" for name, backend in backends for settings in SETTINGS}
+    width, scale_width = max(len(name) for name in SETTINGS), max(len(text) for text in scales.values())
+    for name, backend in backends:
+        print(f"  {name}")
+        for settings in SETTINGS:
+            options = backend.options(settings)
+            text = " ".join(f"{k}={_option_text(v)}" for k, v in options.items()) or "(no options: the solver's defaults)"
+            print(f"    {settings:{width}s}  tolerances {scales[name, settings]:{scale_width}s}  {text}")
+    for name, error in sorted(registry.broken_families().items()):
+        print(f"  {name}: unavailable ({error})")
     return 0
 
 
@@ -196,8 +247,8 @@ INCOMPLETE = 3  # exit status of a run that stopped before every planned case ha
 
 def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     from ocsuite.benchmarks.reporting import environment
-    from ocsuite.benchmarks.running.runner import (Interrupted, configure_log, deferred_signals, interruptible, log, set_last_words,
-                                           start_worker_server)
+    from ocsuite.benchmarks.running.runner import (Interrupted, configure_log, deferred_signals, interruptible, log,
+                                                   raised_by_a_case, set_last_words, start_worker_server)
     from ocsuite.benchmarks.running.store import WriteFailed
 
     if args.jobs < 1:
@@ -208,12 +259,18 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         raise InputError(f"--timeout: expected a number of seconds in (0, {MAX_TIMEOUT_S:g}], got {args.timeout}")
     if (args.executor == "dask") != bool(args.scheduler):
         raise InputError("--scheduler: expected an address with --executor dask, and only with it")
+    if args.in_process:
+        for flag, given in (("--executor", args.executor != "local"), ("--jobs", args.jobs != 1), ("--timeout", args.timeout)):
+            if given:
+                raise InputError(f"--in-process: expected no {flag} with it (the cases run one by one in this process, "
+                                 "without a hard time limit)")
+        args.executor = "in-process"
     cores = os.cpu_count() or 1
     if args.executor == "local" and args.jobs > cores:
         print(f"ocsuite: warning: --jobs {args.jobs} is above this machine's {cores} cores: timed solves share them",
               file=sys.stderr)
 
-    environment.pin_threads()  # before any worker process or server starts: they inherit this environment
+    environment.pin_threads()  # before any worker process or server starts (they inherit it), and before numpy loads
     if args.executor == "local":
         start_worker_server()
     store = None
@@ -234,10 +291,16 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
                     log.warning(warning)
                     print(f"ocsuite: warning: {warning}", file=sys.stderr)
                 bar, update = _progress_bar(len(cases))
-                # the report's imports (pandas and its tables: 0.4 s) load while the workers solve
-                threading.Thread(target=importlib.import_module, args=("ocsuite.benchmarks.report",), daemon=True).start()
+                if args.executor != "in-process":  # in-process, a thread importing would share the solves' interpreter
+                    # the report's imports (pandas and its tables: 0.4 s) load while the workers solve
+                    threading.Thread(target=importlib.import_module, args=("ocsuite.benchmarks.report",), daemon=True).start()
                 try:
                     stats = execute(cases, store, instances, store.run_info().get("plugins", []), update)
+                except Exception as err:
+                    if raised_by_a_case(err) and hasattr(err, "add_note"):
+                        err.add_note(f"ocsuite: the rows before it are stored; finish with: "
+                                     f"{shlex.join(_resume_command(args, store))}")
+                    raise
                 finally:
                     with deferred_signals():
                         if store.failed is None:
@@ -284,7 +347,8 @@ def _count(n: int, noun: str) -> str:
 
 def _resume_command(args: argparse.Namespace, store) -> list[str]:
     command = ["ocsuite", "run", "--resume", str(store.dir)]
-    command += ["--executor", args.executor] if args.executor != "local" else []
+    command += ["--in-process"] if args.executor == "in-process" else []
+    command += ["--executor", args.executor] if args.executor not in ("local", "in-process") else []
     command += ["--scheduler", args.scheduler] if args.scheduler else []
     command += ["--jobs", str(args.jobs)] if args.jobs != 1 else []
     return command
@@ -364,7 +428,7 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
     from ocsuite import registry
     from ocsuite.benchmarks.reporting import environment
     from ocsuite.benchmarks.running.store import RunStore
-    from ocsuite.benchmarks.running.suite import DEFAULT_SUITE, Selection, plan_problem_files, plan_suite
+    from ocsuite.benchmarks.running.suite import Selection, plan_run
 
     if args.suite and args.problem_file:
         raise InputError("--problem-file: expected either --suite or --problem-file, not both")
@@ -375,8 +439,7 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
     )
     if args.suite == "":
         raise InputError("--suite: expected a suite name or a .toml path")
-    plan = (plan_problem_files(args.problem_file, sel) if args.problem_file
-            else plan_suite(args.suite or DEFAULT_SUITE, sel))
+    plan = plan_run(args.suite, args.problem_file, sel)
     from ocsuite.benchmarks.running.records import plan_fingerprint
 
     full_plan = (plan_fingerprint(plan.cases), len(plan.cases))  # what merge checks the shards against
@@ -393,12 +456,17 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
     run_id = environment.new_run_id()
     out = args.out or DEFAULT_RESULTS / run_id
     RunStore.check_new(out)
+    for note in plan.notes:  # how the selection was read: the run's first lines
+        print(note, flush=True)
 
     def pending(workers: int):
         cases = [replace(c, run_id=run_id, executor=args.executor, workers=workers) for c in plan.cases]
         info = environment.describe(run_id, ["ocsuite", *argv], plan.suite, plan.fingerprint(), args.executor, workers)
         info["threads"] = environment.pin_threads()
         info["plugins"] = registry.plugins()
+        info["providers"] = environment.providers(cases)
+        if plan.notes:
+            info["notes"] = plan.notes
         info["shard"] = args.shard
         info["plan_hash"], info["plan_cases"] = full_plan
         if args.shard_costs is not None:
@@ -415,6 +483,11 @@ def _new_plan(args: argparse.Namespace, argv: list[str]):
 @contextlib.contextmanager
 def _executor(args: argparse.Namespace):
     """``(workers, execute)`` for the chosen executor; ``execute(cases, store, instances, plugins, progress)``."""
+    if args.executor == "in-process":
+        from ocsuite.benchmarks.running.runner import run_in_process
+
+        yield 1, lambda cases, store, instances, _plugins, progress: run_in_process(cases, store, instances, progress=progress)
+        return
     if args.executor == "local":
         from ocsuite.benchmarks.running.runner import run_local
 
@@ -519,8 +592,12 @@ def cmd_report(args: argparse.Namespace) -> int:
     left_out = f"; {_count(run.left_out, 'bad line')} of rows.jsonl left out" if run.left_out else ""
     from ocsuite.benchmarks.reporting.claims import scope_summary
 
-    claims = pd.read_csv(path.parent / "tables" / "claims.csv", keep_default_na=False)
+    from ocsuite.benchmarks.running.store import report_files
+
     tables = path.parent / "tables"
+    # a run without claims has no claims table (a claims.csv there is an earlier report's)
+    claims = (pd.read_csv(tables / "claims.csv", keep_default_na=False)
+              if os.path.join("tables", "claims.csv") in report_files(path.parent) else pd.DataFrame())
     print(f"run {info.get('run_id', '?')} (suite {info.get('suite', '?')}): {_count(len(frame), 'row')}, "
           f"{successful} successful{share}{left_out}")
     print(scope_summary(claims))
@@ -576,6 +653,12 @@ def _check_paths(args: argparse.Namespace) -> None:
                                  "expected a path that is not a symlink loop") from None
 
 
+def _raised_by_a_case(err: BaseException) -> bool:
+    """An exception a case raised in ``run --in-process``: it goes up with its traceback, never as bad input."""
+    runner = sys.modules.get("ocsuite.benchmarks.running.runner")
+    return runner is not None and runner.raised_by_a_case(err)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -595,13 +678,15 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_history(args)
         return cmd_report(args)
     except InputError as err:
+        if _raised_by_a_case(err):
+            raise
         print(f"ocsuite: error: {one_line(str(err))}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader (``| head``) went away: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except OSError as err:
-        if err.filename is None:  # not a file that could not be read or written: a bug, with its traceback
+        if err.filename is None or _raised_by_a_case(err):  # a bug, or a case's (--in-process): with its traceback
             raise
         print(f"ocsuite: error: {one_line(str(err.filename))}: cannot be read or written ({err.strerror})", file=sys.stderr)
         return 2

@@ -102,6 +102,10 @@ def environment_table(info: dict) -> Table:
             for key in keys if info.get(key) not in (None, [], "")]
     rows += [[f"threads: {k}", str(v)] for k, v in sorted((info.get("threads") or {}).items())]
     rows += [[f"package: {k}", str(v)] for k, v in sorted((info.get("packages") or {}).items()) if v]
+    # what another distribution or a plugin module provided (run.json's providers names ocsuite's own too)
+    rows += [[f"provider: {kind.removesuffix('s')} {name}", str(source)]
+             for kind, named in sorted((info.get("providers") or {}).items()) for name, source in sorted(named.items())
+             if not str(source).startswith("ocsuite ")]
     rows += pin_rows(info)
     rows += [["merged from", ", ".join(m.get("run_id") or "?" for m in info["merged_from"])]] if info.get("merged_from") else []
     return document.table("environment", ["key", "value"], rows)
@@ -131,7 +135,7 @@ def compare_blocks(base_dir: Path, run_dir: Path) -> list:
 
 def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFrame | None,
               trends: dict, base_dir: Path | None, run_dir: Path) -> list:
-    from ocsuite.benchmarks.reporting.claims import claims_tables, scope_summary
+    from ocsuite.benchmarks.reporting.claims import NO_CLAIMS, claims_tables, scope_summary
     from ocsuite.problems.configuration import configuration_rows
 
     blocks = [Heading(1, f"Run {info.get('run_id', '?')}: suite {info.get('suite', '?')}"),
@@ -150,37 +154,45 @@ def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFr
         if figures.get(problem):
             blocks += [Heading(3, "Figures"), *(Figure(title, path) for title, path in figures[problem])]
     claims, sensitivity = claims_tables(frame)
-    configuration = configuration_rows()
-    blocks += [Heading(2, "Claims of the papers"),
-               Text("Each claim the suite checks: the paper's value, the suite's value from this run's rows, and "
-                    "whether it is reproduced ('not run' where this run has no rows for it). Its scope says what it "
-                    "asks: 'paper', the paper's sentence on the paper's case; 'robustness', the same claim over perturbed "
-                    "draws, other steps or points; 'mechanism', an ablation of the stated cause. Robustness and "
-                    "mechanism rows are the suite's extensions: their 'no' is not the paper failing. A note beside a "
-                    "'no' says 'cause' only where an experiment removed the cause in a model variant and the claim then "
-                    "held."),
-               Text(scope_summary(claims.frame)),
-               claims,
-               Heading(3, "Sensitivity of the verdicts"),
-               Text("For each claim, the choices its verdict depends on that the paper does not print, each alternative "
-                    "tried one at a time (the others at the suite's default), and the verdict under it: re-judged on "
-                    "this run's rows for a reading of the rule, re-simulated on the model for a configuration. A claim "
-                    "whose verdict no alternative flips is robust; otherwise it hinges on the choices named in the "
-                    "claims table."),
-               sensitivity,
-               Heading(3, "Printed configuration"),
-               Text("Every value of the papers' configurations that the bundled instance files use: printed by the "
-                    "paper (with where and the sentence), or a documented choice (with its reason and the sentence it "
-                    "serves). The values are read from the instance files (configuration.toml of each paper package)."),
-               document.table("configuration", ["paper", "file", "key", "value", "source", "where", "paper's sentence", "reason"],
-                              [[e.paper, e.file, e.key, _value(e.value), e.source, e.where, e.quote, e.reason]
-                               for e in configuration]),
-               Heading(2, "Known limitations"),
-               Text("Every backend and settings profile below 100% success, with the cause of its failed rows: "
-                    "solver (a limit or defect of the solver), formulation (a formulation the solver cannot "
-                    "accept, kept on purpose) or suite (ours, not yet fixed), and the evidence "
-                    "(the known_limitations.toml of each paper package). 'not triaged' means no known cause covers the rows."),
-               limitations_table(frame)]
+    # the papers' sections are those of the problems with rows in the run (a plugin's run has none of the bundled)
+    configuration = configuration_rows(sorted(set(frame["problem"])))
+    blocks.append(Heading(2, "Claims of the papers"))
+    if len(claims.frame):
+        blocks += [
+            Text("Each claim the suite checks: the paper's value, the suite's value from this run's rows, and "
+                 "whether it is reproduced ('not run' where this run has no rows for it). Its scope says what it "
+                 "asks: 'paper', the paper's sentence on the paper's case; 'robustness', the same claim over perturbed "
+                 "draws, other steps or points; 'mechanism', an ablation of the stated cause. Robustness and "
+                 "mechanism rows are the suite's extensions: their 'no' is not the paper failing. A note beside a "
+                 "'no' says 'cause' only where an experiment removed the cause in a model variant and the claim then "
+                 "held."),
+            Text(scope_summary(claims.frame)),
+            claims,
+            Heading(3, "Sensitivity of the verdicts"),
+            Text("For each claim, the choices its verdict depends on that the paper does not print, each alternative "
+                 "tried one at a time (the others at the suite's default), and the verdict under it: re-judged on "
+                 "this run's rows for a reading of the rule, re-simulated on the model for a configuration. A claim "
+                 "whose verdict no alternative flips is robust; otherwise it hinges on the choices named in the "
+                 "claims table."),
+            sensitivity]
+    else:
+        blocks.append(Text(f"{NO_CLAIMS.capitalize()}."))
+    if configuration:
+        blocks += [
+            Heading(3, "Printed configuration"),
+            Text("Every value of the papers' configurations that the bundled instance files use: printed by the "
+                 "paper (with where and the sentence), or a documented choice (with its reason and the sentence it "
+                 "serves). The values are read from the instance files (configuration.toml of each paper package)."),
+            document.table("configuration", ["paper", "file", "key", "value", "source", "where", "paper's sentence", "reason"],
+                           [[e.paper, e.file, e.key, _value(e.value), e.source, e.where, e.quote, e.reason]
+                            for e in configuration])]
+    blocks += [
+        Heading(2, "Known limitations"),
+        Text("Every backend and settings profile below 100% success, with the cause of its failed rows: "
+             "solver (a limit or defect of the solver), formulation (a formulation the solver cannot "
+             "accept, kept on purpose) or suite (ours, not yet fixed), and the evidence "
+             "(the known_limitations.toml of each paper package). 'not triaged' means no known cause covers the rows."),
+        limitations_table(frame)]
     if history is not None and len(history):
         blocks += history_blocks(history, trends)
     if base_dir is not None:
@@ -291,8 +303,8 @@ def write_report(run_dir: Path, out: Path | None = None, base: Path | None = Non
         page = [b for b in blocks if not (isinstance(b, Figure) and b.path in harness)]
         title = f"ocsuite: run {info.get('run_id', '?')}, suite {info.get('suite', '?')}"
         data = dashboard_data(frame, profiles, history, Path(run_dir))
-        claims = next(b for b in blocks if isinstance(b, document.Table) and b.name == "claims")
-        data["claims"] = scope_summary(claims.frame)
+        claims = next((b.frame for b in blocks if isinstance(b, document.Table) and b.name == "claims"), pd.DataFrame())
+        data["claims"] = scope_summary(claims)
         (out_dir / "report.html").write_text(document.to_html(page, title, data))
         progress.update()
     mark_report_dir(out_dir, [path, out_dir / "report.html", *written, *(png for found in drawn.values() for _, png in found)])

@@ -28,12 +28,12 @@ def _registry() -> dict:
     for where, problem, source in load_entry_points(ENTRY_POINT_GROUP):
         name = where.split(":", 1)[1].split(" ", 1)[0]
         if not isinstance(problem, Problem):
-            mark_broken(ENTRY_POINT_GROUP, name, f"entry point {where} ({source}): expected a Problem object, "
+            mark_broken(ENTRY_POINT_GROUP, name, f"entry point {where}: expected a Problem object, "
                                                  f"got {type(problem).__name__}")
         elif missing := check_problem_members(problem):
-            mark_broken(ENTRY_POINT_GROUP, name, f"entry point {where} ({source}): {missing[0]}")
+            mark_broken(ENTRY_POINT_GROUP, name, f"entry point {where}: {missing[0]}")
         elif problem.name in found and found[problem.name] is not problem:
-            mark_broken(ENTRY_POINT_GROUP, name, f"entry point {where} ({source}): problem name {problem.name!r} is registered twice")
+            mark_broken(ENTRY_POINT_GROUP, name, f"entry point {where}: problem name {problem.name!r} is registered twice")
         else:
             found[problem.name] = problem
             record_provider(ENTRY_POINT_GROUP, problem.name, source)

@@ -176,6 +176,14 @@ class Problem(abc.ABC):
         path = self.package_dir / "known_limitations.toml"
         return path if path.is_file() else None
 
+    def known_timeouts_file(self) -> Path | None:
+        """A TOML file of cases known to run out of time, which the harness skips (row status
+        ``skipped``, message ``known timeout: ...``) instead of running; the format is in
+        :mod:`ocsuite.benchmarks.running.known_timeouts`. Default: ``known_timeouts.toml``
+        beside the instance files, where there is one."""
+        path = self.package_dir / "known_timeouts.toml"
+        return path if path.is_file() else None
+
     def configuration_file(self) -> Path | None:
         """A TOML file naming every value of the paper's configuration that the instance
         files use: printed by the paper, or a documented choice (see

@@ -5,7 +5,13 @@ stage-structured fatrop and sqpmethod with hpipm (``ocp`` only).
 blocksqp is left out: the pip wheel lacks the HSL library (ma27) it needs.
 
 One nlpsol Function is built per formulation; instances only change ``p`` and ``x0``.
-The backend's own timer is CasADi's ``t_wall_total`` statistic.
+The backend's own timer is CasADi's ``t_wall_total`` statistic. The options are the
+profile's (``PROFILES``) with the formulation's own ``solver_options`` merged over them;
+a time limit maps onto each plugin's own (``TIME_LIMIT_OPTIONS``).
+
+The dense SQP methods (sqpmethod with qpOASES, qrsqp) decline NLPs of more than
+``DENSE_MAX_VARIABLES`` variables (``Backend.skip``): their QP subproblems are solved with
+dense n x n matrices, at a cost per SQP iteration that grows as n^3.
 
 Convergence histories (``CasadiSolver.record``) come from CasADi's ``iteration_callback``,
 which ipopt, sqpmethod (with qpOASES or hpipm) and qrsqp call once per iteration with the
@@ -25,13 +31,12 @@ import numpy as np
 from ocsuite.backend import SUCCESS_STATUSES, Convergence, NLPBackend, Profile, SolveResult
 
 _QUIET_QPOASES = {"printLevel": "none", "error_on_fail": False}
-# the exact Lagrange Hessian is indefinite away from the optimum on these problems
-# ("Indefinite Hessian detected"): qpOASES then returns steps to the variable bounds and the
-# iteration cycles; clipping its negative eigenvalues keeps every QP convex
 # min_step_size 0: sqpmethod's default stops on an absolute step below 1e-10 even where the
 # multipliers of that last QP leave the dual infeasibility above tol_du (a hot-started
-# qpOASES returns such a step near active bounds); the next QP step corrects them
-_SQP_COMMON = {"qpsol": "qpoases", "qpsol_options": _QUIET_QPOASES, "convexify_strategy": "eigen-clip",
+# qpOASES returns such a step near active bounds); the next QP step corrects them. A
+# problem whose Lagrange Hessian is indefinite declares a convexify_strategy itself
+# (NLP.solver_options): qpOASES and hpipm need convex QPs
+_SQP_COMMON = {"qpsol": "qpoases", "qpsol_options": _QUIET_QPOASES,
                "min_step_size": 0.0, "print_header": False,
                "print_iteration": False, "print_status": False, "error_on_fail": False}
 _QRSQP_COMMON = {"qpsol_options": {"print_iter": False, "print_header": False, "print_info": False,
@@ -43,17 +48,12 @@ _BONMIN_COMMON = {"bonmin.print_level": 0, "bonmin.bb_log_level": 0, "bonmin.nlp
 # constraint Jacobian (structure_detection "auto"; hpipm when N, nx, nu, ng are not given):
 # the formulation orders variables (x_k, u_k) and constraints (gap-closing x_{k+1} -
 # F(x_k, u_k), then stage k's path constraints) stage by stage, and the ``equality`` flags
-# tell fatrop which rows may close a gap. mu_linear_decrease_factor 0.1 (default 0.2): on
-# the planning transcription the monotone barrier update then reaches mu_min in fewer
-# iterations (at 360 points 34 instead of 45)
-_FATROP_COMMON = {"structure_detection": "auto", "fatrop.print_level": 0,
-                  "fatrop.mu_linear_decrease_factor": 0.1}
-# hpipm needs a convex QP: the negative eigenvalues of each diagonal block of the
-# indefinite Hessian of eq. 10 are clipped (the blocks keep the stage structure).
-# eigen-reflect converged linearly (69 SQP iterations at 36 points, max_iter at 360);
-# clipped, 46 and 226
+# tell fatrop which rows may close a gap
+_FATROP_COMMON = {"structure_detection": "auto", "fatrop.print_level": 0}
+# max_iter 500: an SQP on a convexified (inexact) Hessian converges linearly, so its budget
+# is above sqpmethod's 200
 _HPIPM_COMMON = {"qpsol": "hpipm", "qpsol_options": {"error_on_fail": False},
-                 "convexify_strategy": "eigen-clip", "max_iter": 500, "print_header": False,
+                 "max_iter": 500, "print_header": False,
                  "print_iteration": False, "print_status": False, "error_on_fail": False}
 # settings profile -> nlpsol options per plugin, and the verification tolerance the
 # profile is judged at (a factor on the instance file's): the one place options are mapped
@@ -70,8 +70,9 @@ PROFILES = {
         "ipopt": {"ipopt.tol": 1e-11, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": 2000},
         "sqpmethod": {**_SQP_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11, "max_iter": 500},
         "qrsqp": {**_QRSQP_COMMON, "tol_pr": 1e-11, "tol_du": 1e-11, "max_iter": 500},
-        # fatrop.tol bounds its unscaled KKT error: at 1e-9 it stalls at mu_min with the dual
-        # infeasibility near 1e-8 and stops (return_flag 2, StopAtTinyStep) on the planning path
+        # fatrop.tol bounds its unscaled KKT error (Ipopt's tol the scaled one), so it is looser
+        # than ipopt.tol: at 1e-9 fatrop stalls at mu_min with the dual infeasibility near 1e-8
+        # and stops (return_flag 2, StopAtTinyStep), as on the slider-planning transcription
         "fatrop": {**_FATROP_COMMON, "fatrop.tol": 1e-8},
         # with a convexified Hessian the SQP converges linearly and the absolute dual
         # infeasibility stalls near 1e-9 (line search at the rounding floor of f)
@@ -87,6 +88,30 @@ _BASE = {
     "sqpmethod-hpipm": {},
     "bonmin": {"error_on_fail": False},
 }
+# options key -> the options that make the plugin stop itself at a time limit (seconds):
+# the one place a time limit is mapped. Ipopt checks its wall clock once per iteration
+# ("Maximum_WallTime_Exceeded"). Bonmin's time_limit bounds its branch and bound, which a
+# continuous NLP never enters, so the Ipopt it drives gets max_wall_time too (Bonmin then
+# reports MINLP_ERROR, read as time_limit once the limit has passed). fatrop has no time
+# option (its convergence check tests only tol, the acceptable tolerance and max_iter;
+# "fatrop.max_wall_time" is refused as not supported). sqpmethod and qrsqp have none either
+# (qpOASES's CPUtime bounds one QP, not the SQP), and a deadline in CasADi's
+# iteration_callback costs 0.35 ms a solve from Python, more than half of a 0.5 ms SQP
+# solve of a point of eq. 10: the worker's hard timeout stops them
+TIME_LIMIT_OPTIONS: dict[str, tuple[str, ...]] = {
+    "ipopt": ("ipopt.max_wall_time",),
+    "bonmin": ("bonmin.time_limit", "bonmin.max_wall_time"),
+    "fatrop": (),
+    "sqpmethod": (),
+    "qrsqp": (),
+    "sqpmethod-hpipm": (),
+}
+# variables above which the dense SQP methods decline an NLP (Backend.skip): one SQP
+# iteration of sqpmethod with qpOASES took 0.02, 0.11 and 0.84 s at 102, 210 and 426
+# variables of the slider-planning transcription (about n^3: some 10 s at 1000) and 8 s at
+# 500 variables of a chain NLP, qrsqp 3.4 s at 426 of the transcription: above it a case
+# cannot take the few dozen iterations an SQP needs within a timeout of minutes
+DENSE_MAX_VARIABLES = 1000
 
 
 def status_of(stats: dict) -> str:
@@ -96,8 +121,8 @@ def status_of(stats: dict) -> str:
     lowered = text.lower()
     if "maximum_iterations" in lowered or "max_iter" in lowered or "maxiter" in lowered:
         return "max_iter"
-    if "cputime" in lowered or "wall_time" in lowered:
-        return "timeout"
+    if "cputime" in lowered or "walltime" in lowered or "wall_time" in lowered:
+        return "time_limit"  # Ipopt's Maximum_WallTime_Exceeded, Maximum_CpuTime_Exceeded
     if "infeasib" in lowered:
         return "infeasible"
     return "error"
@@ -184,13 +209,24 @@ class _Recorder:
                                                [ca.gradient(lagrangian, formulation.x) + lam_x])
 
 
+def time_limit_options(options_key: str, time_limit_s: float | None) -> dict:
+    """The options that stop a plugin at ``time_limit_s`` seconds (none without a limit, or
+    for a plugin without one)."""
+    if time_limit_s is None:
+        return {}
+    return {name: float(time_limit_s) for name in TIME_LIMIT_OPTIONS.get(options_key, ())}
+
+
 class CasadiSolver:
-    def __init__(self, plugin: str, options_key: str, formulation, options: dict):
+    def __init__(self, plugin: str, options_key: str, formulation, options: dict, time_limit_s: float | None = None):
         import casadi as ca
 
         self.plugin = plugin
         self.f = formulation
-        opts = {"print_time": False, "record_time": True, **_BASE[options_key], **options}
+        limit = time_limit_options(options_key, time_limit_s)
+        # only a plugin that stops itself can have run into its limit
+        self.time_limit_s = time_limit_s if limit else None
+        opts = {"print_time": False, "record_time": True, **_BASE[options_key], **options, **limit}
         if plugin == "fatrop":
             opts["equality"] = [bool(e) for e in formulation.lbg == formulation.ubg]
         nlp = {"x": formulation.x, "p": formulation.p, "f": formulation.f, "g": formulation.g}
@@ -243,6 +279,10 @@ class CasadiSolver:
         stats = self.solver.stats()
         iterations = stats.get("iter_count")
         status = status_of(stats)
+        elapsed = stats.get("t_wall_total")
+        if (status not in SUCCESS_STATUSES and self.time_limit_s is not None and elapsed is not None
+                and elapsed >= self.time_limit_s):
+            status = "time_limit"  # Bonmin's MINLP_ERROR after its Ipopt stopped at the limit
         return SolveResult(
             x=np.asarray(sol["x"], dtype=float).reshape(-1),
             status=status,
@@ -258,12 +298,13 @@ class CasadiNLPBackend(NLPBackend):
     profiles = PROFILES
 
     def __init__(self, plugin: str, name: str | None = None, kinds: tuple[str, ...] = ("nlp", "nlp-sequence"),
-                 warm_start: bool = False):
+                 warm_start: bool = False, max_variables: int | None = None):
         self.plugin = plugin
         self.options_key = name or plugin
         self.name = f"casadi-{name or plugin}"
         self.kinds = kinds
         self.warm_start = warm_start
+        self.max_variables = max_variables
 
     def available(self) -> bool:
         if not super().available():
@@ -272,18 +313,18 @@ class CasadiNLPBackend(NLPBackend):
 
         return bool(ca.has_nlpsol(self.plugin))
 
-    def build_nlp(self, nlp, settings: str) -> CasadiSolver:
-        return CasadiSolver(self.plugin, self.options_key, nlp, self.options(settings))
+    def build_nlp(self, nlp, settings: str, time_limit_s: float | None = None) -> CasadiSolver:
+        return CasadiSolver(self.plugin, self.options_key, nlp, self.options_for(nlp, settings), time_limit_s)
 
 
 SPARSE = ("nlp", "nlp-sequence", "ocp")
 BACKENDS = [
     CasadiNLPBackend("ipopt", kinds=SPARSE),
-    # dense QP subproblems (qpOASES, QRQP): small NLPs only; a whole-path transcription
-    # of 36 points already takes over 30 s. qpOASES hot-starts every QP from the working
-    # set of the previous one, across calls of the solver too
-    CasadiNLPBackend("sqpmethod", warm_start=True),
-    CasadiNLPBackend("qrsqp"),
+    # dense QP subproblems (qpOASES, QRQP): NLPs of at most DENSE_MAX_VARIABLES variables.
+    # qpOASES hot-starts every QP from the working set of the previous one, across calls of
+    # the solver too
+    CasadiNLPBackend("sqpmethod", warm_start=True, max_variables=DENSE_MAX_VARIABLES),
+    CasadiNLPBackend("qrsqp", max_variables=DENSE_MAX_VARIABLES),
     CasadiNLPBackend("bonmin", kinds=SPARSE),
     # stage-structured solvers: only formulations of kind "ocp"
     CasadiNLPBackend("fatrop", kinds=("ocp",)),
@@ -296,8 +337,6 @@ COLOURS = {
     "casadi-bonmin": "#1f77b4",
     "casadi-fatrop": "#ff7f0e",
     "casadi-ipopt": "#2ca02c",
-    "casadi-qpoases": "#d62728",
-    "casadi-qrqp": "#9467bd",
     "casadi-qrsqp": "#8c564b",
     "casadi-sqpmethod": "#e377c2",
     "casadi-sqpmethod-hpipm": "#7f7f7f",

@@ -9,13 +9,15 @@
 
 Settings: ``default`` leaves each solver at its own defaults; ``high_accuracy`` tightens
 its tolerances. Both, and the verification tolerance each is judged at, are mapped in
-one place: ``PROFILES``. Every solve is cold (OSQP's warm start is off), except qpOASES,
-which hot-starts from its previous working set by design.
+one place: ``PROFILES``; a formulation's own ``solver_options`` are merged over them. Every
+solve is cold (OSQP's warm start is off), except qpOASES, which hot-starts from its previous
+working set by design. A time limit maps onto each solver's own (``TIME_LIMIT_OPTIONS``).
 """
 
 from __future__ import annotations
 
 import importlib.util
+import time
 
 import numpy as np
 
@@ -62,6 +64,42 @@ SCIPY_PROFILES = {
 }
 
 
+# options key -> the option that stops the solver itself at a time limit, in seconds: the
+# one place a time limit is mapped (qpsolvers hands it on as a solver setting). A solve that
+# stops there says time_limit: the solver's status text says so (Clarabel "MaxTime", OSQP
+# "run time limit reached", QPALM "time limit exceeded", SCS "reached time_limit_secs",
+# HiGHS "Time limit reached"), or, where qpsolvers keeps no text (DAQP, HiGHS), the failed
+# solve took the whole limit. The solvers absent have no time limit and are stopped by the
+# worker's hard timeout: cvxopt, ecos, piqp, proxqp (its solve refuses an unknown keyword),
+# quadprog, qrqp, scipy's lsq_linear, and qpOASES through CasADi (its CPUtime option did not
+# stop a 2 s solve at 1e-3 s).
+TIME_LIMIT_OPTIONS: dict[str, str] = {
+    "clarabel": "time_limit", "daqp": "time_limit", "highs": "time_limit", "osqp": "time_limit",
+    "qpalm": "time_limit", "scs": "time_limit_secs",
+    "osqp-api": "time_limit", "highs-lp": "time_limit",
+}
+
+
+def time_limit_options(options_key: str, time_limit_s: float | None) -> dict:
+    """The option that stops a solver at ``time_limit_s`` seconds (none without a limit, or
+    for a solver without one)."""
+    name = TIME_LIMIT_OPTIONS.get(options_key)
+    return {name: float(time_limit_s)} if name is not None and time_limit_s is not None else {}
+
+
+def _reached_time_limit(text: str, elapsed_s: float, time_limit_s: float | None) -> bool:
+    """Whether a failed solve stopped at its time limit: its status text says so, or it took
+    the whole limit."""
+    return time_limit_s is not None and ("time" in text.lower() or elapsed_s >= time_limit_s)
+
+
+def _status_text(solution) -> str:
+    """The solver's own status text, where qpsolvers keeps it in the solution's extras."""
+    extras = getattr(solution, "extras", None) or {}
+    status = extras.get("status", getattr(extras.get("info"), "status", None))
+    return "" if status is None else str(status)
+
+
 def _version(text: str) -> tuple[int, ...]:
     return tuple(int(part) for part in text.split(".")[:2] if part.isdigit())
 
@@ -71,11 +109,14 @@ def _finite_or_none(v):
 
 
 class QpsolversSolver:
-    def __init__(self, solver: str, qp, options: dict):
+    def __init__(self, solver: str, qp, options: dict, time_limit_s: float | None = None):
         import qpsolvers
         import scipy.sparse as sp
 
         self.solver = solver
+        limit = time_limit_options(solver, time_limit_s)
+        self.time_limit_s = time_limit_s if limit else None
+        options = {**options, **limit}
         self.options = options
         if solver == "osqp" and _version(qpsolvers.__version__) >= (4, 13):
             # osqp >= 1.0 warns unless told whether a failure raises (it does not: it is a status);
@@ -89,11 +130,17 @@ class QpsolversSolver:
     def solve(self, data) -> SolveResult:
         import qpsolvers
 
+        started = time.perf_counter()
         solution = qpsolvers.solve_problem(self.problem, solver=self.solver, **self.options)
+        elapsed = time.perf_counter() - started
         found = bool(solution.found) and solution.x is not None
+        text = _status_text(solution)
+        if found:
+            status = "optimal"
+        else:
+            status = "time_limit" if _reached_time_limit(text, elapsed, self.time_limit_s) else "error"
         return SolveResult(x=np.asarray(solution.x, dtype=float) if solution.x is not None else None,
-                           status="optimal" if found else "error",
-                           backend_status="found" if found else "not found")
+                           status=status, backend_status=("found" if found else "not found") + (f" ({text})" if text else ""))
 
 
 class QpsolversBackend(Backend):
@@ -112,16 +159,16 @@ class QpsolversBackend(Backend):
     def install_hint(self) -> str:
         return f"{super().install_hint() or 'pip install'} {QPSOLVERS[self.solver]}"
 
-    def build(self, formulation, settings: str) -> QpsolversSolver:
-        return QpsolversSolver(self.solver, formulation, self.options(settings))
+    def build(self, formulation, settings: str, time_limit_s: float | None = None) -> QpsolversSolver:
+        return QpsolversSolver(self.solver, formulation, self.options_for(formulation, settings), time_limit_s)
 
 
 class OsqpSolver:
     STATUS = {"solved": "optimal", "solved inaccurate": "feasible", "maximum iterations reached": "max_iter",
               "primal infeasible": "infeasible", "dual infeasible": "infeasible",
-              "run time limit reached": "timeout"}
+              "run time limit reached": "time_limit", "time limit reached": "time_limit"}
 
-    def __init__(self, qp, options: dict):
+    def __init__(self, qp, options: dict, time_limit_s: float | None = None):
         import osqp
         import scipy.sparse as sp
 
@@ -141,7 +188,7 @@ class OsqpSolver:
             upper.append(qp.b)
         self.model = osqp.OSQP()
         # cold solves: without warm_starting every solve starts from zero, so repeats are identical
-        options = {"verbose": False, "warm_starting": False, **options}
+        options = {"verbose": False, "warm_starting": False, **options, **time_limit_options("osqp-api", time_limit_s)}
         self.model.setup(P=sp.triu(sp.csc_matrix(qp.P), format="csc"), q=qp.q, A=sp.vstack(rows, format="csc"),
                          l=np.concatenate(lower), u=np.concatenate(upper), **options)
         self.rho = self.model.settings.rho  # adaptive rho changes it during a solve, and it stays changed
@@ -168,8 +215,8 @@ class OsqpBackend(Backend):
     name, kinds, packages = "osqp", ("qp",), ("osqp", "scipy")
     profiles, options_key = PROFILES, "osqp-api"
 
-    def build(self, formulation, settings: str) -> OsqpSolver:
-        return OsqpSolver(formulation, self.options(settings))
+    def build(self, formulation, settings: str, time_limit_s: float | None = None) -> OsqpSolver:
+        return OsqpSolver(formulation, self.options_for(formulation, settings), time_limit_s)
 
 
 class CasadiConicSolver:
@@ -218,8 +265,8 @@ class CasadiConicBackend(Backend):
 
         return bool(ca.has_conic(self.plugin))
 
-    def build(self, formulation, settings: str) -> CasadiConicSolver:
-        return CasadiConicSolver(self.plugin, formulation, self.options(settings))
+    def build(self, formulation, settings: str, time_limit_s: float | None = None) -> CasadiConicSolver:
+        return CasadiConicSolver(self.plugin, formulation, self.options_for(formulation, settings))
 
 
 class LsqSolver:
@@ -246,27 +293,44 @@ class LsqBackend(Backend):
     name, kinds, packages = "scipy-lsq", ("least-squares",), ("scipy",)
     profiles, options_key = SCIPY_PROFILES, "scipy-lsq"
 
-    def build(self, formulation, settings: str) -> LsqSolver:
-        return LsqSolver(formulation, self.options(settings))
+    def build(self, formulation, settings: str, time_limit_s: float | None = None) -> LsqSolver:
+        return LsqSolver(formulation, self.options_for(formulation, settings))
 
 
 class HighsLPSolver:
-    """Every LP of a batch with scipy's HiGHS (``linprog(method="highs")``)."""
+    """Every LP of a batch with scipy's HiGHS (``linprog(method="highs")``). With a time limit
+    the batch shares it: each LP gets what is left of it, and none starts once it is spent."""
 
-    def __init__(self, batch, options: dict):
+    def __init__(self, batch, options: dict, time_limit_s: float | None = None):
         self.batch = batch
         self.options = options
+        self.time_limit_s = time_limit_s
 
     def solve(self, data) -> SolveResult:
         from scipy.optimize import linprog
 
         xs, statuses = [], []
+        timed_out = False
+        started = time.perf_counter()
         for lp in self.batch.problems:
-            result = linprog(method="highs", options=self.options, **lp)
+            options = self.options
+            if self.time_limit_s is not None:
+                left = self.time_limit_s - (time.perf_counter() - started)
+                timed_out = timed_out or left <= 0
+                options = {**options, **time_limit_options("highs-lp", max(left, 0.0))}
+            if timed_out:
+                statuses.append(1)
+                xs.append(np.full(len(lp["c"]), np.nan))
+                continue
+            result = linprog(method="highs", options=options, **lp)
+            timed_out = timed_out or (int(result.status) == 1 and "time limit" in str(result.message).lower())
             statuses.append(int(result.status))
             xs.append(result.x if result.x is not None else np.full(len(lp["c"]), np.nan))
         failed = sum(s != 0 for s in statuses)
-        status = "optimal" if not failed else ("infeasible" if all(s == 2 for s in statuses if s) else "error")
+        if timed_out:
+            status = "time_limit"
+        else:
+            status = "optimal" if not failed else ("infeasible" if all(s == 2 for s in statuses if s) else "error")
         return SolveResult(x=np.concatenate(xs), status=status,
                            backend_status=f"{len(statuses) - failed}/{len(statuses)} LPs solved",
                            iterations=None)
@@ -276,8 +340,8 @@ class HighsLPBackend(Backend):
     name, kinds, packages = "scipy-highs", ("lp-batch",), ("scipy",)
     profiles, options_key = SCIPY_PROFILES, "highs-lp"
 
-    def build(self, formulation, settings: str) -> HighsLPSolver:
-        return HighsLPSolver(formulation, self.options(settings))
+    def build(self, formulation, settings: str, time_limit_s: float | None = None) -> HighsLPSolver:
+        return HighsLPSolver(formulation, self.options_for(formulation, settings), time_limit_s)
 
 
 BACKENDS = ([QpsolversBackend(s) for s in QPSOLVERS]
@@ -286,6 +350,8 @@ BACKENDS = ([QpsolversBackend(s) for s in QPSOLVERS]
 # each backend's colour in every figure of every report: an entry of ocsuite.plotting.PALETTE
 # that no other backend has, kept for good (a new backend takes an unused one)
 COLOURS = {
+    "casadi-qpoases": "#d62728",
+    "casadi-qrqp": "#9467bd",
     "osqp": "#843c39",
     "qpsolvers-clarabel": "#6b6ecf",
     "qpsolvers-cvxopt": "#b5cf6b",

@@ -3,10 +3,23 @@
 CasADi supplies exact derivatives: the objective gradient, the constraint Jacobian
 and, for trust-constr, the Hessians of the objective and of each constraint row
 (weighted by scipy's multipliers). scipy has no timer of its own.
+
+Both methods work on dense matrices (SLSQP's least-squares subproblem, the dense
+Jacobians and Hessians handed to trust-constr): they decline NLPs of more than
+``ScipyNLPBackend.max_variables`` variables (``Backend.skip``).
+
+Time limits: neither method has a wall-time option. Both call scipy's ``callback`` once per
+iteration, and a callback that raises ``StopIteration`` ends the solve (trust-constr with
+status 3; SLSQP leaves its loop, or, in a scipy whose SLSQP does not halt on it, the
+exception leaves ``minimize`` and the last iterate the callback saw is the answer): the
+solver stops itself at the limit with status ``time_limit``. The check is one clock read per
+iteration (no measurable cost on a 25 ms SLSQP solve of 12 iterations). A single iteration
+is never cut short; the worker's hard timeout covers one that outlasts the case.
 """
 
 from __future__ import annotations
 
+import time
 import warnings
 
 import numpy as np
@@ -21,12 +34,38 @@ PROFILES = {
         "trust-constr": {"gtol": 1e-8, "xtol": 1e-10, "maxiter": 1000},
     }),
     "high_accuracy": Profile(tolerance_scale=1e-3, options={
-        # ftol is relative to |f| (about 1.7 on the planning path): at 1e-13 the line search
-        # fails (exit mode 8) at the rounding floor of f
+        # ftol is relative to |f|: at 1e-13 the line search fails (exit mode 8) at the rounding
+        # floor of f (seen at |f| about 1.7 on the slider-planning path)
         "slsqp": {"ftol": 1e-11, "maxiter": 1000},
         "trust-constr": {"gtol": 1e-11, "xtol": 1e-13, "maxiter": 5000},
     }),
 }
+
+
+# options key -> the option that stops the method at a time limit: none has one; the
+# callback deadline above stands in for both
+TIME_LIMIT_OPTIONS: dict[str, tuple[str, ...]] = {"slsqp": (), "trust-constr": ()}
+# variables above which both methods decline an NLP (Backend.skip): they work on dense
+# n x n matrices every iteration. One iteration on a chain NLP (x_{i+1} = x_i^2 / 2) took
+# trust-constr 5.8, 29 and 87 s at 250, 500 and 1000 variables, SLSQP 1.1 s at 1000 (its
+# least-squares subproblem costs n^3)
+DENSE_MAX_VARIABLES = 1000
+
+
+class _Deadline:
+    """scipy's callback: raises StopIteration once the solve has run ``seconds``; keeps the
+    last iterate it saw."""
+
+    def __init__(self, seconds: float):
+        self.at = time.perf_counter() + seconds
+        self.reached = False
+        self.x: np.ndarray | None = None
+
+    def __call__(self, intermediate_result) -> None:
+        self.x = np.array(intermediate_result.x, dtype=float)
+        if time.perf_counter() >= self.at:
+            self.reached = True
+            raise StopIteration
 
 
 def _status(method: str, result) -> str:
@@ -36,11 +75,12 @@ def _status(method: str, result) -> str:
 
 
 class ScipySolver:
-    def __init__(self, method: str, formulation, options: dict):
+    def __init__(self, method: str, formulation, options: dict, time_limit_s: float | None = None):
         import casadi as ca
 
         f = formulation
         self.method, self.options, self.f = method, options, formulation
+        self.time_limit_s = time_limit_s
         lam = ca.SX.sym("lam", f.g.numel())
         self._fun = ca.Function("f", [f.x, f.p], [f.f, ca.gradient(f.f, f.x)])
         self._g = ca.Function("g", [f.x, f.p], [f.g, ca.jacobian(f.g, f.x)])
@@ -78,30 +118,38 @@ class ScipySolver:
                 g, f.lbg, f.ubg, jac=jac,
                 hess=lambda x, v: np.asarray(self._hg(x, p, v), dtype=float))]
             hess = lambda x: np.asarray(self._hf(x, p), dtype=float)  # noqa: E731
+        deadline = _Deadline(self.time_limit_s) if self.time_limit_s is not None else None
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            result = minimize(fun, np.asarray(data.x0, dtype=float), jac=True, hess=hess,
-                              bounds=bounds, constraints=constraints, method=self.method,
-                              options=self.options)
+            try:
+                result = minimize(fun, np.asarray(data.x0, dtype=float), jac=True, hess=hess,
+                                  bounds=bounds, constraints=constraints, method=self.method,
+                                  options=self.options, callback=deadline)
+            except StopIteration:  # a method that does not halt on it itself
+                return SolveResult(x=deadline.x, status="time_limit", backend_status="stopped by the time limit",
+                                   message=f"{self.method}: stopped at the time limit ({self.time_limit_s:.3g} s)")
         iterations = getattr(result, "nit", None)
+        stopped = deadline is not None and deadline.reached
         return SolveResult(
             x=np.asarray(result.x, dtype=float),
-            status=_status(self.method, result),
+            status="time_limit" if stopped else _status(self.method, result),
             backend_status=f"{result.status}: {result.message}",
             iterations=int(iterations) if iterations is not None else None,
+            message=f"{self.method}: stopped at the time limit ({self.time_limit_s:.3g} s)" if stopped else "",
         )
 
 
 class ScipyNLPBackend(NLPBackend):
     packages = ("scipy", "casadi")
     profiles = PROFILES
+    max_variables = DENSE_MAX_VARIABLES
 
     def __init__(self, method: str):
         self.method = self.options_key = method
         self.name = f"scipy-{method}"
 
-    def build_nlp(self, nlp, settings: str) -> ScipySolver:
-        return ScipySolver(self.method, nlp, self.options(settings))
+    def build_nlp(self, nlp, settings: str, time_limit_s: float | None = None) -> ScipySolver:
+        return ScipySolver(self.method, nlp, self.options_for(nlp, settings), time_limit_s)
 
 
 BACKENDS = [ScipyNLPBackend(m) for m in ("slsqp", "trust-constr")]

@@ -6,7 +6,8 @@ import ctypes
 import time
 from pathlib import Path
 
-from ocsuite.backend import Backend
+from ocsuite.backend import Backend, Profile
+from ocsuite.solvers.casadi_nlp import PROFILES as CASADI_PROFILES
 from ocsuite.solvers.casadi_nlp import CasadiNLPBackend
 
 
@@ -32,14 +33,14 @@ class _Slow:
 class SegfaultBackend(Backend):
     name, kinds = "test-segfault", ("nlp",)
 
-    def build(self, formulation, settings):
+    def build(self, formulation, settings, time_limit_s=None):
         return _Segfault()
 
 
 class HangBackend(Backend):
     name, kinds = "test-hang", ("nlp",)
 
-    def build(self, formulation, settings):
+    def build(self, formulation, settings, time_limit_s=None):
         return _Hang()
 
 
@@ -48,8 +49,8 @@ class SlowBackend(Backend):
 
     name, kinds = "test-slow", ("nlp",)
 
-    def build(self, formulation, settings):
-        return _Slow(CasadiNLPBackend("ipopt").build(formulation, settings))
+    def build(self, formulation, settings, time_limit_s=None):
+        return _Slow(CasadiNLPBackend("ipopt").build(formulation, settings, time_limit_s))
 
 
 BACKENDS = [SegfaultBackend(), HangBackend(), SlowBackend()]
@@ -60,7 +61,7 @@ class MissingBackend(Backend):
 
     name, kinds, packages = "test-missing", ("nlp",), ("ocsuite_no_such_package",)
 
-    def build(self, formulation, settings):  # pragma: no cover
+    def build(self, formulation, settings, time_limit_s=None):  # pragma: no cover
         raise AssertionError("an unavailable backend is never built")
 
 
@@ -91,9 +92,9 @@ class RecordingBackend(Backend):
 
     name, kinds = "test-recording", ("nlp",)
 
-    def build(self, formulation, settings):
+    def build(self, formulation, settings, time_limit_s=None):
         record_event("build")
-        return _Recording(CasadiNLPBackend("ipopt").build(formulation, settings))
+        return _Recording(CasadiNLPBackend("ipopt").build(formulation, settings, time_limit_s))
 
 
 class _Once:
@@ -118,9 +119,59 @@ class OnceBackend(Backend):
     def __init__(self, name: str, fault):
         self.name, self.fault = name, fault
 
-    def build(self, formulation, settings):
-        return _Once(CasadiNLPBackend("ipopt").build(formulation, settings), self.name, self.fault)
+    def build(self, formulation, settings, time_limit_s=None):
+        return _Once(CasadiNLPBackend("ipopt").build(formulation, settings, time_limit_s), self.name, self.fault)
 
 
 BACKENDS += [RecordingBackend(), OnceBackend("test-crash-once", lambda: ctypes.string_at(0)),
              OnceBackend("test-hang-once", lambda: time.sleep(3600))]
+
+
+# -- backends whose failure has a text of several lines ------------------------------------------
+def error_text(lines: int) -> str:
+    """A failure's text of ``lines`` numbered lines (line 0 names it)."""
+    return "\n".join(["the solver failed on purpose"] + [f"detail line {k}: " + "x" * 60 for k in range(1, lines)])
+
+
+class _Raises:
+    def __init__(self, text: str):
+        self.text = text
+
+    def solve(self, data):
+        raise RuntimeError(self.text)
+
+
+class MultilineErrorBackend(Backend):
+    """Raises a RuntimeError whose text has ``lines`` lines, at every solve."""
+
+    kinds = ("nlp",)
+
+    def __init__(self, name: str, lines: int):
+        self.name, self.lines = name, lines
+
+    def build(self, formulation, settings, time_limit_s=None):
+        return _Raises(error_text(self.lines))
+
+
+# 5 lines: kept whole in the row's message; 100 lines (about 7000 characters): past the limit
+BACKENDS += [MultilineErrorBackend("test-error-short", 5), MultilineErrorBackend("test-error-long", 100)]
+
+
+# -- a solve that would run for minutes: only its time limit stops it ------------------------------
+# A tolerance Ipopt never reaches, no acceptable point, and a quasi-Newton Hessian that keeps it
+# stepping: on a stiffness-shaping point it iterates for minutes (68000 iterations in 90 s).
+ENDLESS_IPOPT = {"ipopt.tol": 1e-300, "ipopt.acceptable_iter": 0, "ipopt.max_iter": 10**9,
+                 "ipopt.hessian_approximation": "limited-memory"}
+
+
+class EndlessIpoptBackend(CasadiNLPBackend):
+    """casadi-ipopt with ENDLESS_IPOPT over its profiles: its solves end at the time limit."""
+
+    def __init__(self):
+        super().__init__("ipopt", kinds=("nlp",))
+        self.name = "test-endless-ipopt"
+        self.profiles = {name: Profile({"ipopt": {**profile.options["ipopt"], **ENDLESS_IPOPT}}, profile.tolerance_scale)
+                         for name, profile in CASADI_PROFILES.items()}
+
+
+BACKENDS.append(EndlessIpoptBackend())

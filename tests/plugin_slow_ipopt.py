@@ -18,8 +18,8 @@ class SlowIpopt(CasadiNLPBackend):
     def __init__(self):
         super().__init__("ipopt")
 
-    def build(self, formulation, settings):
-        return _Delayed(super().build(formulation, settings))
+    def build(self, formulation, settings, time_limit_s=None):
+        return _Delayed(super().build(formulation, settings, time_limit_s))
 
 
 BACKENDS = [SlowIpopt()]

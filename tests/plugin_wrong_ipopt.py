@@ -18,8 +18,8 @@ class WrongIpopt(CasadiNLPBackend):
     def __init__(self):
         super().__init__("ipopt")
 
-    def build(self, formulation, settings):
-        return _Nudged(super().build(formulation, settings))
+    def build(self, formulation, settings, time_limit_s=None):
+        return _Nudged(super().build(formulation, settings, time_limit_s))
 
 
 BACKENDS = [WrongIpopt()]

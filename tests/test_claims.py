@@ -20,13 +20,24 @@ def impulse_rows(final_error, dead_zone=3e-6):
                               metric_dead_zone=dead_zone, metric_improvement_vs_pid_impulse=4.2)])
 
 
+def failed_rows_of_every_problem():
+    """One failed row of each registered problem, of an instance that no claim reads."""
+    return pd.DataFrame([dict(problem=name, instance="no-such-instance", formulation="-", smoother="none", settings="default",
+                              repeat=0, backend="-", status="error", verified=False, success=False) for name in problems()])
+
+
 def test_claims_without_rows_are_not_run():
-    frame = impulse_rows(1e-6).iloc[0:0]
-    result, _ = verdicts(frame)
+    result, _ = verdicts(failed_rows_of_every_problem())
     assert len(result) == len(CLAIMS) == len({c.key for c in CLAIMS})
     model_only = {"gp-sec41-area-ratio", "gp-sec22-basis-count"}
     assert {k for k, v in result.items() if v != "not run"} == model_only
     assert result["gp-sec41-area-ratio"] == "yes"
+
+
+def test_only_the_claims_of_the_problems_with_rows_are_judged():
+    result, _ = verdicts(impulse_rows(1e-6))
+    assert set(result) == {claim.key for claim in problems()["impulse_scheduling"].claims()}
+    assert verdicts(impulse_rows(1e-6).iloc[0:0])[0] == {}
 
 
 def test_a_verdict_follows_its_rule():

@@ -1,28 +1,47 @@
-"""Discovery by entry points: an external paper package (tests/example_problem) adds a
-problem through the ``ocsuite.problems`` group, is listed and runs, without any change
-to ocsuite; the bundled problems and backends are found the same way."""
+"""Discovery by entry points: an external distribution (the example,
+examples/ocsuite-bryson-denham) adds a problem through the ``ocsuite.problems`` group and a
+backend through ``ocsuite.backends``, is listed and runs, without any change to ocsuite; the
+bundled problems and backends are found the same way."""
 
 import json
 import os
 import subprocess
 import sys
+from importlib.metadata import PackageNotFoundError, distribution
 
 import pandas as pd
 import pytest
 
+from ocsuite.problems.instances import read_toml
 from tests.conftest import REPO
 
-EXAMPLE = REPO / "tests" / "example_problem"
+EXAMPLE = REPO / "examples" / "ocsuite-bryson-denham"
+EXAMPLE_FILE = EXAMPLE / "ocsuite_bryson_denham" / "bryson_denham.toml"
+
+
+def _installed(name: str) -> bool:
+    try:
+        distribution(name)
+    except PackageNotFoundError:
+        return False
+    return True
+
+
+def _entry_points_txt() -> str:
+    """The example's entry points (its pyproject.toml), as pip writes them into the metadata."""
+    groups = read_toml(EXAMPLE / "pyproject.toml")["project"]["entry-points"]
+    return "\n".join(f"[{group}]\n" + "".join(f"{name} = {value}\n" for name, value in points.items())
+                     for group, points in groups.items())
 
 
 @pytest.fixture(scope="module")
 def example_path(tmp_path_factory):
     """A directory on the path holding the example distribution's metadata, as pip leaves it."""
     site = tmp_path_factory.mktemp("site")
-    info = site / "ocsuite_example-0.1.0.dist-info"
+    info = site / "ocsuite_bryson_denham-0.1.0.dist-info"
     info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ocsuite-example\nVersion: 0.1.0\n")
-    (info / "entry_points.txt").write_text("[ocsuite.problems]\nnearest_point = ocsuite_example:PROBLEM\n")
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ocsuite-bryson-denham\nVersion: 0.1.0\n")
+    (info / "entry_points.txt").write_text(_entry_points_txt())
     return os.pathsep.join([str(site), str(EXAMPLE)])
 
 
@@ -35,23 +54,27 @@ def _cli(path: str, *args: str, cwd=None) -> subprocess.CompletedProcess:
 def test_the_example_package_is_listed_and_runs(example_path, tmp_path):
     listed = _cli(example_path, "list", cwd=tmp_path)
     assert listed.returncode == 0, listed.stderr
-    assert "nearest_point.toml: 2 instances" in listed.stdout and "nearest_point  outside  [disc]" in listed.stdout
+    assert "bryson_denham.toml: 2 instances" in listed.stdout
+    assert "bryson_denham  ninth-N200  [transcription,shooting]" in listed.stdout
+    assert "example-ipopt          kinds=nlp,nlp-sequence,ocp available" in listed.stdout
     suite = tmp_path / "suite.toml"
-    suite.write_text('name = "example"\n[[entry]]\nproblem_file = "nearest_point.toml"\n'
-                     'backends = ["casadi-ipopt", "scipy-slsqp"]\n')
+    suite.write_text('name = "example"\n[[entry]]\nproblem_file = "bryson_denham.toml"\n'
+                     'backends = ["casadi-ipopt", "example-ipopt"]\n')
     proc = _cli(example_path, "run", "--suite", str(suite), "--out", str(tmp_path / "run"), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     frame = pd.read_parquet(tmp_path / "run" / "results.parquet")
-    assert set(frame["problem"]) == {"nearest_point"} and len(frame) == 4
-    assert frame["success"].all() and (frame["metric_error_to_closed_form"] < 1e-6).all()
+    assert set(frame["problem"]) == {"bryson_denham"} and set(frame["backend"]) == {"casadi-ipopt", "example-ipopt"}
+    assert len(frame) == 8 and frame["success"].all()  # 2 instances, 2 formulations, 2 backends
+    # J* = 4/(9l) = 4 at l = 1/9, within the problem's discretisation bound
+    assert ((frame["objective"] - 4.0).abs() / 4.0 <= frame["metric_discretisation_bound"] + 1e-6).all()
     sources = json.loads((tmp_path / "run" / "cases.json").read_text())["sources"]
-    assert list(sources) == ["ocsuite_example/nearest_point.toml"] and sources[list(sources)[0]]["path"] == ""
+    assert list(sources) == ["ocsuite_bryson_denham/bryson_denham.toml"] and sources[list(sources)[0]]["path"] == ""
 
 
+@pytest.mark.skipif(_installed("ocsuite-bryson-denham"), reason="the example distribution is installed here")
 def test_without_the_package_the_problem_is_unknown(tmp_path):
-    proc = _cli("", "run", "--problem-file", str(EXAMPLE / "ocsuite_example" / "nearest_point.toml"),
-                "--out", str(tmp_path / "run"), cwd=tmp_path)
-    assert proc.returncode == 2 and "problem: expected one of" in proc.stderr and "nearest_point" in proc.stderr
+    proc = _cli("", "run", "--problem-file", str(EXAMPLE_FILE), "--out", str(tmp_path / "run"), cwd=tmp_path)
+    assert proc.returncode == 2 and "problem: expected one of" in proc.stderr and "bryson_denham" in proc.stderr
     assert not (tmp_path / "run").exists()
 
 
@@ -63,7 +86,7 @@ def test_bundled_problems_and_backends_come_from_entry_points():
 
     names = {p.name for p in entry_points(group="ocsuite.problems")}
     assert {"stiffness_shaping", "slider_planning", "inverse_accommodation", "accommodation_region",
-            "impulse_scheduling"} <= names <= set(problem_names()) | {"nearest_point"}
+            "impulse_scheduling"} <= names <= set(problem_names()) | {"bryson_denham"}
     families = {p.name for p in entry_points(group="ocsuite.backends")}
     assert {"casadi-nlp", "scipy-nlp", "qp", "impulse-controllers"} <= families
     assert {"casadi-ipopt", "osqp", "pid-impulse"} <= set(registry.backends())
@@ -86,9 +109,11 @@ def broken_path(tmp_path_factory):
 def test_a_broken_plugin_is_listed_as_unavailable_and_the_rest_works(broken_path, tmp_path):
     listed = _cli(broken_path, "list", cwd=tmp_path)
     assert listed.returncode == 0, listed.stderr
-    assert "broken_problem: unavailable (entry point ocsuite.problems:broken_problem (no_such_module_xyz:PROBLEM): " \
+    assert "broken_problem: unavailable (entry point ocsuite.problems:broken_problem (no_such_module_xyz:PROBLEM) of " \
+           "broken_problem 0.1.0: " \
            "cannot load it (ModuleNotFoundError: No module named 'no_such_module_xyz'))" in listed.stdout
-    assert "broken_backends: unavailable (entry point ocsuite.backends:broken_backends (json:dumps): expected a list of " \
+    assert "broken_backends: unavailable (entry point ocsuite.backends:broken_backends (json:dumps) of broken_backends " \
+           "0.1.0: expected a list of " \
            "Backend objects)" in listed.stdout
     assert "stiffness_shaping.toml" in listed.stdout and "casadi-ipopt" in listed.stdout  # the listing goes on
     out = tmp_path / "run"

@@ -72,9 +72,14 @@ HOW = {
     "ocsuite run --suite nightly --jobs 2": _planned,
     "ocsuite run --problem stiffness_shaping --backend casadi-ipopt --instance 'centre-*'": _planned,
     "ocsuite run --problem-file my.toml --out results/runs/mine": _planned,
+    # a bundled instance file by its name, and the debugging mode: run for real (a few cases)
+    "ocsuite run --problem-file inverse_accommodation.toml --instance 'paper-*' --backend scipy-lsq": _runs,
+    "ocsuite run --in-process --problem-file accommodation/inverse_accommodation.toml --instance random-n3/seed=200 "
+    "--backend qpsolvers-daqp --smoother none": _runs,
     "ocsuite run --resume results/runs/20260101T000000Z-1a2b3c": _runs,
     "ocsuite list": _runs,
     "ocsuite list --suites": _runs,
+    "ocsuite list --profiles": _runs,
     "ocsuite merge results/runs/merged shard-1 shard-2 shard-3": _runs,
     "ocsuite report results/runs/RUN_ID": _runs,
     "ocsuite report results/runs/RUN_ID --compare results/baseline": _runs,

@@ -27,7 +27,7 @@ CASES = [
 
 def _smoke_with_convergence(directory: Path) -> Path:
     """The smoke suite with ``convergence = true``: the NLP rows get convergence histories."""
-    text = (REPO / "benchmarks" / "smoke.toml").read_text()
+    text = (REPO / "benchmarks" / "running" / "smoke.toml").read_text()
     path = directory / "smoke-convergence.toml"
     path.write_text(text.replace("\nrepeats = 1\n", "\nrepeats = 1\nconvergence = true\n", 1))
     assert "convergence = true" in path.read_text()
@@ -129,7 +129,7 @@ def test_recording_leaves_the_timed_rows_alone(run_dir, tmp_path):
 
 def test_a_bad_convergence_key_is_one_error_line(tmp_path):
     suite = tmp_path / "bad.toml"
-    suite.write_text((REPO / "benchmarks" / "smoke.toml").read_text().replace("\nrepeats = 1\n", '\nrepeats = 1\nconvergence = "yes"\n', 1))
+    suite.write_text((REPO / "benchmarks" / "running" / "smoke.toml").read_text().replace("\nrepeats = 1\n", '\nrepeats = 1\nconvergence = "yes"\n', 1))
     proc = run_cli("run", "--suite", str(suite), "--out", str(tmp_path / "run"))
     assert proc.returncode == 2 and not (tmp_path / "run").exists()
     assert len(proc.stderr.strip().splitlines()) == 1 and "convergence" in proc.stderr, proc.stderr
@@ -372,7 +372,7 @@ def test_every_backend_keeps_its_own_colour():
     bundled = [b for b in backends().values() if not b.name.startswith("test-")]
     colours = [b.colour for b in bundled]
     assert all(colours), [b.name for b in bundled if not b.colour]
-    assert len(set(colours)) == len(colours) == 30 and set(colours) <= set(PALETTE[:SPARE_FROM])
+    assert len(set(colours)) == len(colours) == SPARE_FROM and set(colours) <= set(PALETTE[:SPARE_FROM])
     assert len(set(PALETTE)) == len(PALETTE) >= 40
     assert backend_colour("casadi-bonmin") == "#1f77b4" and backend_colour("casadi-fatrop") == "#ff7f0e"
     assert backend_colour("a-plugin") == backend_colour("a-plugin") in PALETTE[SPARE_FROM:]

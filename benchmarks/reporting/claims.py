@@ -23,11 +23,18 @@ def _verdict(result: tuple[str, bool] | None) -> tuple[str, str]:
     return result[0], "yes" if result[1] else "no"
 
 
+NO_CLAIMS = "no claims for the problems of this run"
+
+
 def _judged(frame: pd.DataFrame):
-    """(problem, claim, suite value, verdict, sensitivity rows) for every registered claim."""
+    """(problem, claim, suite value, verdict, sensitivity rows) for every claim of the
+    registered problems that have rows in the run."""
     from ocsuite.problems import problems
 
+    present = set(frame["problem"]) if "problem" in frame else set()
     for problem in problems().values():
+        if problem.name not in present:
+            continue
         for claim in problem.claims():
             value, verdict = _verdict(claim.check(frame))
             variants = claim.sensitivity(frame) if claim.sensitivity is not None and verdict != "not run" else None
@@ -53,8 +60,8 @@ def sensitivity_summary(verdict: str, variants: list | None) -> str:
 
 
 def claims_tables(frame: pd.DataFrame) -> tuple[document.Table, document.Table]:
-    """The claims table (every registered problem's claims, in registry order, judged on the
-    run's rows, each with its scope and how its verdict depends on unprinted choices) and
+    """The claims table (the claims of every registered problem with rows in the run, in
+    registry order, judged on the run's rows, each with its scope and how its verdict depends on unprinted choices) and
     the sensitivity table (the verdict under each alternative of each such choice)."""
     rows, sensitivity = [], []
     for problem, claim, value, verdict, variants in _judged(frame):
@@ -86,7 +93,9 @@ def scope_counts(claims: pd.DataFrame) -> dict[str, dict[str, int]]:
 
 def scope_summary(claims: pd.DataFrame) -> str:
     """"paper claims: 9 yes, 4 no, 2 not run; suite extensions (robustness, mechanism): ...": a
-    "no" of an extension never reads as the paper failing."""
+    "no" of an extension never reads as the paper failing; :data:`NO_CLAIMS` for a table without claims."""
+    if not len(claims):
+        return NO_CLAIMS
     counts = scope_counts(claims)
 
     def line(c: dict) -> str:

@@ -65,12 +65,12 @@ def profile_figure(profile: pd.DataFrame, problem: str, settings: str) -> dict:
 
 def times_figure(rows: pd.DataFrame, problem: str, settings: str) -> dict:
     """Solve time of every attempted row, one box of points per backend; a point's hover
-    text names its instance, repeat, status and message."""
+    text names its instance, repeat, status and the first line of its message."""
     rows = rows[~rows["status"].isin(NOT_ATTEMPTED) & (rows["solve_time_s"] > 0)]
     data = []
     for backend, g in rows.groupby("backend", sort=True):
         text = [f"{_e(instance)}<br>{_e(formulation)}, {_e(smoother)}, repeat {repeat}<br>{_e(status)}"
-                + ("" if success else " (failed)") + (f"<br>{_e(message)}" if isinstance(message, str) and message else "")
+                + ("" if success else " (failed)") + (f"<br>{_e(message.splitlines()[0])}" if isinstance(message, str) and message else "")
                 for instance, formulation, smoother, repeat, status, success, message
                 in zip(*(g[c].tolist() for c in ("instance", "formulation", "smoother", "repeat", "status", "success", "message")))]
         colour = backend_colour(backend)

@@ -18,7 +18,7 @@ THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"
 PACKAGES = ("casadi", "scipy", "numpy", "osqp", "qpsolvers", "toppra", "ruckig", "pandas",
             "pyarrow", "matplotlib", "jsonschema", "tqdm", "clarabel", "daqp", "highspy",
             "piqp", "proxsuite", "quadprog", "scs", "ecos", "cvxopt", "qpalm", "numba", "dask",
-            "distributed")
+            "distributed", "unopy")
 
 
 def pin_threads() -> dict:
@@ -144,6 +144,20 @@ def pin_rows(info: dict) -> list[list[str]]:
              f"{len(differences)} package{' differs' if len(differences) == 1 else 's differ'} from the pins")
     return [[CONSTRAINTS, state]] + [[f"differs: {d['package']}", f"{d['installed'] or 'not installed'} (pinned {d['pinned']})"]
                                      for d in differences]
+
+
+PROVIDER_GROUPS = (("problems", "ocsuite.problems", "problem"), ("backends", "ocsuite.backends", "backend"),
+                   ("smoothers", "ocsuite.smoothers", "smoother"))
+
+
+def providers(cases) -> dict[str, dict[str, str | None]]:
+    """Per kind (problems, backends, smoothers), each one the cases use, by name, with what
+    registered it: ``"distribution version"`` (``"ocsuite 0.1.0"``), or ``"module m"`` for a
+    module of ``OCSUITE_PLUGINS``."""
+    from ocsuite.registry import provider
+
+    return {kind: {name: provider(group, name) for name in sorted({getattr(case, field) for case in cases})}
+            for kind, group, field in PROVIDER_GROUPS}
 
 
 def describe(run_id: str, argv: list[str], suite: str, suite_hash: str, executor: str, workers: int) -> dict:

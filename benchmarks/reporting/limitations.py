@@ -50,11 +50,13 @@ def read_limitations(path: Path) -> tuple[dict, ...]:
     return tuple(doc["limitation"])
 
 
-def known_limitations() -> tuple[dict, ...]:
-    """Every registered problem's known limitations (each file once, in registry order)."""
+def known_limitations(problem_names: set[str] | None = None) -> tuple[dict, ...]:
+    """Every registered problem's known limitations, or those of ``problem_names`` (each file
+    once, in registry order)."""
     from ocsuite.problems import problems
 
-    files = dict.fromkeys(p.known_limitations_file() for p in problems().values())
+    files = dict.fromkeys(p.known_limitations_file() for name, p in problems().items()
+                          if problem_names is None or name in problem_names)
     return tuple(item for path in files if path is not None for item in read_limitations(path))
 
 
@@ -74,7 +76,7 @@ def covering(row, limitations: tuple[dict, ...]) -> dict | None:
 
 def limitations_frame(frame: pd.DataFrame, limitations: tuple[dict, ...] | None = None) -> pd.DataFrame:
     """One row per cell and cause: the failed rows of every cell below 100% success."""
-    limitations = known_limitations() if limitations is None else limitations
+    limitations = known_limitations(set(frame["problem"])) if limitations is None else limitations
     attempted = frame[~frame["status"].isin(NOT_ATTEMPTED)]
     out = []
     for (problem, backend, settings), cell in attempted.groupby(["problem", "backend", "settings"], sort=True):
@@ -87,7 +89,8 @@ def limitations_frame(frame: pd.DataFrame, limitations: tuple[dict, ...] | None 
             item = next((x for x in limitations if x["id"] == lid), None)
             statuses = rows["status"].value_counts()
             reported = int(rows["status"].isin(SUCCESS_STATUSES).sum())
-            message = rows["message"].fillna("").value_counts().index[0] if "message" in rows else ""
+            # a message's first line is its summary (the whole text of an exception follows it)
+            message = rows["message"].fillna("").str.split("\n", n=1).str[0].value_counts().index[0] if "message" in rows else ""
             out.append({
                 "problem": problem, "backend": backend, "settings": settings,
                 "failed": f"{len(rows)}/{len(cell)}",

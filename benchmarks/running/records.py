@@ -21,6 +21,9 @@ from typing import Any
 from ocsuite.backend import STATUSES, SUCCESS_STATUSES
 
 SCHEMA_VERSION = 2
+#: characters of a message the results table keeps; a longer one keeps its start there and
+#: its whole text in the case's artifacts (``artifacts/<hash>.message.txt``), named in the message
+MESSAGE_LIMIT = 2000
 
 
 @dataclass(frozen=True)

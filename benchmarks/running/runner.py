@@ -1,4 +1,5 @@
-"""The local executor: cases run in worker processes with a hard per-case timeout.
+"""The local executor: cases run in worker processes with a hard per-case timeout (or, for
+debugging, in the command's own process: :func:`run_in_process`).
 
 A worker that does not answer within the case's ``timeout_s`` is killed and replaced
 (row status ``timeout``); a worker that dies (a segfault, an abort) gives a
@@ -368,6 +369,42 @@ def run_local(cases: list[Case], store: RunStore, instances: Instances, jobs: in
                 worker.stop()
             else:
                 worker.kill()
+    return stats
+
+
+class _Raised:
+    last: BaseException | None = None  # the exception a case raised in run_in_process
+
+
+def raised_by_a_case(err: BaseException) -> bool:
+    """Whether ``err`` is what a case raised in :func:`run_in_process` (and not bad input of the run)."""
+    return err is _Raised.last
+
+
+def run_in_process(cases: list[Case], store: RunStore, instances: Instances,
+                   progress: Callable[[Row], None] | None = None) -> RunStats:
+    """Run ``cases`` in this process (``ocsuite run --in-process``), for debugging a problem or
+    a backend: no worker process, no time limit, what solvers print goes to this process's
+    terminal, and the first exception a backend, smoother or model raises propagates with its
+    traceback (a debugger stops where it was raised); the rows before it are stored. The
+    cases run in the order one local worker runs them, with the same built solvers."""
+    from ocsuite.benchmarks.running.worker import Cache, run_repeats
+
+    stats = RunStats()
+    cache = Cache()
+    queue = CaseQueue(cases)
+    group = None
+    while queue:
+        batch = queue.take(group, set())
+        group = batch[0].group
+        try:
+            run_repeats(batch, instances.of(batch[0]), cache, deliver=lambda row: stats.record(row, store, progress),
+                        raise_errors=True)
+        except Exception as err:
+            _Raised.last = err
+            if hasattr(err, "add_note"):  # Python 3.11+
+                err.add_note(f"ocsuite: raised by case {batch[0].case_id} (ocsuite run --in-process)")
+            raise
     return stats
 
 

@@ -48,7 +48,8 @@ import numpy as np
 from ocsuite.benchmarks.running.lock import LOCK_FILE, check_free, hold, release
 from ocsuite.benchmarks.running.readers import (HISTORY_COLUMNS, Matrix, bad_lines_left_out, check_table, read_matrix, read_results_table, read_row_lines,
                                         read_run_info, warn)
-from ocsuite.benchmarks.running.records import CORE_COLUMNS, EXTRA_COLUMNS, NUMBER_COLUMNS, SCHEMA_VERSION, Case, Row, Source, plan_fingerprint
+from ocsuite.benchmarks.running.records import (CORE_COLUMNS, EXTRA_COLUMNS, MESSAGE_LIMIT, NUMBER_COLUMNS, SCHEMA_VERSION, Case, Row,
+                                              Source, plan_fingerprint)
 from ocsuite.problems import get_problem, problem_names
 from ocsuite.errors import InputError
 from ocsuite.problems.instances import Instance, bundled_files, load_instance_file
@@ -396,6 +397,22 @@ class RunStore:
     def convergence_path(self, case_id: str) -> Path:
         return self.artifact_path(case_id).with_suffix(".convergence.npz")
 
+    def message_path(self, case_id: str) -> Path:
+        return self.artifact_path(case_id).with_suffix(".message.txt")
+
+    def _save_message(self, case_id: str, message: str) -> str:
+        """The message the results table keeps: the whole text up to ``MESSAGE_LIMIT``
+        characters; a longer one is written whole beside the row and its start names that file."""
+        if len(message) <= MESSAGE_LIMIT:
+            return message
+        path = self.message_path(case_id)
+        try:
+            path.parent.mkdir(exist_ok=True)
+        except OSError as err:
+            raise self._fail(WriteFailed(path.parent, err)) from None
+        self._guard(lambda: write_text_atomic(path, message))
+        return f"{message[:MESSAGE_LIMIT]}... (full text in {path.relative_to(self.dir)})"
+
     def _save_arrays(self, path: Path, arrays: dict) -> str:
         try:
             path.parent.mkdir(exist_ok=True)
@@ -412,6 +429,7 @@ class RunStore:
             raise self.failed
         if isinstance(row, Row):
             record = row.to_record()
+            record["message"] = self._save_message(row.case_id, row.message)
             if row.artifacts:
                 record["artifact"] = self._save_arrays(self.artifact_path(row.case_id), row.artifacts)
             if row.convergence:
@@ -700,6 +718,16 @@ def mark_report_dir(directory: Path, files: list[Path]) -> Path:
     writer.writerows([name] for name in sorted({os.path.relpath(p, directory) for p in files}))
     write_text_atomic(directory / REPORT_MARKER, buffer.getvalue())
     return directory / REPORT_MARKER
+
+
+def report_files(directory: Path) -> set[str]:
+    """The files, relative, that the last report written into ``directory`` lists in its marker."""
+    try:
+        with (Path(directory) / REPORT_MARKER).open(newline="") as fh:
+            rows = list(csv.reader(fh))
+    except OSError:
+        return set()
+    return {row[0] for row in rows[1:] if row}
 
 
 COMPARISON_TITLE = "# Comparison: "  # the first line of every comparison ocsuite compare writes

@@ -14,7 +14,7 @@ import hashlib
 import json
 import os
 import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ocsuite import registry
@@ -242,6 +242,7 @@ class Plan:
     files: list[Path]  # the suite file (if any) and the instance files
     sources: dict[str, Source] = field(default_factory=dict)  # instance files by source name
     history: bool = False  # a complete run appends its summary to the history table
+    notes: list[str] = field(default_factory=list)  # what the run says first: how the selection was read
 
     def fingerprint(self) -> str:
         digest = hashlib.sha256()
@@ -250,9 +251,67 @@ class Plan:
         return digest.hexdigest()
 
 
+def suite_problems(path: Path) -> set[str]:
+    """The problems whose instance files the entries of a suite file name."""
+    doc = read_toml(path)
+    validate(doc, SUITE_SCHEMA, path)
+    paths = {resolve_problem_file(entry["problem_file"], path.parent) for entry in doc["entry"]}
+    return {read_toml(problem_path).get("problem") for problem_path in paths if problem_path.is_file()}
+
+
+def suites_with(problem: str) -> list[str]:
+    """The bundled suites with an entry of ``problem``."""
+    return [path.stem for path in sorted(SUITE_DIR.glob("*.toml")) if problem in suite_problems(path)]
+
+
+def plan_run(suite_ref: str | None, problem_files: list[str] | None, sel: Selection) -> Plan:
+    """The plan of ``ocsuite run``: the instance files given, else the suite (default
+    ``smoke``). A ``--problem`` that the default suite has no entry of runs its own bundled
+    instance files, as ``--problem-file`` would (the plan's notes say so); one that an
+    explicitly named suite lacks is refused, naming the bundled suites that have it."""
+    if problem_files:
+        return plan_problem_files(problem_files, sel)
+    check_selection(sel)
+    path = resolve_suite(suite_ref or DEFAULT_SUITE)
+    in_suite = suite_problems(path) if sel.problems else set()
+    missing = [p for p in dict.fromkeys(sel.problems) if p not in in_suite]
+    if not missing:
+        return plan_suite(suite_ref or DEFAULT_SUITE, sel)
+    name = read_toml(path).get("name", path.stem)
+    files, notes = [], []
+    for problem in missing:
+        own = get_problem(problem).instance_files
+        suites = suites_with(problem)
+        elsewhere = f"bundled suites with cases of it: {', '.join(suites)}" if suites else "no bundled suite has one"
+        if suite_ref is not None:
+            instead = (f"without --suite, ocsuite run --problem {problem} runs its bundled instance files"
+                       if own else "give its instance files with --problem-file FILE")
+            raise InputError(f"--problem: suite {name} has no case of problem {problem!r} ({elsewhere}; {instead})")
+        if not own:
+            raise InputError(f"--problem: problem {problem!r} is in no case of suite {name} and has no bundled instance "
+                             f"files ({elsewhere}); give its instance files with --problem-file FILE")
+        files += [str(get_problem(problem).package_dir / file) for file in own]
+        notes.append(f"problem {problem} is in no case of suite {name}: running its bundled instance files {', '.join(own)}"
+                     + (f" ({elsewhere})" if suites else ""))
+    rest = [p for p in sel.problems if p not in missing]
+    planned = _suite_plan(path, replace(sel, problems=rest)) if rest else None
+    extra = _files_plan(files, replace(sel, problems=missing), planned=len(planned.cases) if planned else 0)
+    plan = extra if planned is None else Plan(planned.suite, _unique(planned.cases + extra.cases), planned.files + extra.files,
+                                              {**planned.sources, **extra.sources})
+    _require_cases(plan.cases, path)
+    plan.notes = notes
+    return plan
+
+
 def plan_suite(suite_ref: str, sel: Selection) -> Plan:
     check_selection(sel)
     path = resolve_suite(suite_ref)
+    plan = _suite_plan(path, sel)
+    _require_cases(plan.cases, path)
+    return plan
+
+
+def _suite_plan(path: Path, sel: Selection) -> Plan:
     doc = read_toml(path)
     validate(doc, SUITE_SCHEMA, path)
     repeats = sel.repeats or doc.get("repeats", 1)
@@ -274,33 +333,56 @@ def plan_suite(suite_ref: str, sel: Selection) -> Plan:
             sources[name] = Source.of(name, problem_path, bundled=name in bundled_files())
         cases += expand_entry(instances, entry, sel, doc["name"], repeats, timeout_s, doc.get("seed", 0), where,
                               planned=len(cases), convergence=doc.get("convergence", False))
-    cases = _unique(cases, path)
+    cases = _unique(cases)
     used = {c.source for c in cases}
     return Plan(doc["name"], cases, files, {k: v for k, v in sources.items() if k in used},
                 history=doc.get("history", False) and sel.is_everything())
 
 
+def resolve_instance_file(value: str) -> Path:
+    """A ``--problem-file``: a path, else a bundled instance file of a registered problem
+    named as a suite entry names one (``<paper package>/<file>``, or the file name alone
+    where one package has it)."""
+    path = Path(value)
+    if path.exists():
+        return path
+    found = bundled_file(value)
+    if found is not None:
+        return found
+    same_name = [name for name in bundled_files() if name.split("/")[-1] == value]
+    if same_name:
+        raise InputError(f"--problem-file: {value}: no such file, and {len(same_name)} bundled instance files have that "
+                         f"name ({', '.join(same_name)}); expected one of those names")
+    raise InputError(f"{value}: file not found (nor a bundled instance file: ocsuite list names them)")
+
+
 def plan_problem_files(paths: list[str], sel: Selection) -> Plan:
-    """Every instance of user-written instance files, with all compatible backends."""
+    """Every instance of the instance files given (paths or bundled names), with all compatible backends."""
     check_selection(sel)
+    plan = _files_plan(paths, sel)
+    _require_cases(plan.cases, plan.files[0] if plan.files else Path("."))
+    return plan
+
+
+def _files_plan(paths: list[str], sel: Selection, planned: int = 0) -> Plan:
     cases: list[Case] = []
     files = []
     sources: dict[str, Source] = {}
     for value in paths:
-        path = Path(value)
+        path = resolve_instance_file(value)
         instances = load_instance_file(path)
         files.append(path)
         if instances:
             name = instances[0].source
             sources[name] = Source.of(name, path, bundled=name in bundled_files())
         cases += expand_entry(instances, {}, sel, "problem-file", sel.repeats or 1,
-                              sel.timeout_s or 60.0, 0, str(path), planned=len(cases))
-    cases = _unique(cases, files[0] if files else Path("."))
+                              sel.timeout_s or 60.0, 0, str(path), planned=planned + len(cases))
+    cases = _unique(cases)
     used = {c.source for c in cases}
     return Plan("problem-file", cases, files, {k: v for k, v in sources.items() if k in used})
 
 
-def _unique(cases: list[Case], where: Path) -> list[Case]:
+def _unique(cases: list[Case]) -> list[Case]:
     """Drop a case listed twice by the same file; refuse two files with one instance name."""
     seen: dict[str, str] = {}
     out = []
@@ -312,6 +394,9 @@ def _unique(cases: list[Case], where: Path) -> list[Case]:
             continue
         seen[case.case_id] = case.source
         out.append(case)
-    if not out:
-        raise InputError(f"{where}: the selection matches no case (check --problem, --instance, --backend, --settings, --smoother)")
     return out
+
+
+def _require_cases(cases: list[Case], where: Path) -> None:
+    if not cases:
+        raise InputError(f"{where}: the selection matches no case (check --problem, --instance, --backend, --settings, --smoother)")

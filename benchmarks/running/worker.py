@@ -22,6 +22,14 @@ A case with ``Case.convergence`` (the suite's ``convergence = true``) gets its c
 history after its timed repeats, from the built solver's optional ``record`` (an untimed
 solve by a second solver: the timed one is never touched); the first row of the case
 keeps it, with the problem's own objective of every iterate.
+
+Before anything is built, a case that the problem's known-timeouts table covers
+(:mod:`ocsuite.benchmarks.running.known_timeouts`) is skipped; after the formulation is
+built, a backend may decline it (``Backend.skip``: a dense method on a large NLP). Either
+way every repeat of the case is a ``skipped`` row saying why, no solver is built, and the
+run goes on. A solver is built with a time limit per solve (:func:`solve_time_limit`), so
+that a solver with a limit of its own stops itself (``time_limit``) before the runner's
+hard timeout kills the worker (``timeout``).
 """
 
 from __future__ import annotations
@@ -33,14 +41,37 @@ from typing import Any, Callable
 import numpy as np
 
 from ocsuite import registry
+from ocsuite.benchmarks.running.known_timeouts import known_timeout
 from ocsuite.benchmarks.running.records import Case, Row
 from ocsuite.problems import get_problem
 from ocsuite.problems.instances import Instance
-from ocsuite.backend import Convergence, SolveResult
+from ocsuite.backend import Convergence, SolveResult, takes_time_limit
 from ocsuite.errors import InputError
 from ocsuite.formulation import FormulationError, check_formulation
 
 MAX_STORED_SAMPLES = 1000  # of a smoothed trajectory kept for the figures (scores use every sample)
+# Each solve's time limit (Backend.build's time_limit_s) is this share of what the case's
+# timeout_s leaves after the setup before the solver is built (the instance's data and the
+# formulation). The runner's clock for the first repeat covers the setup, the solver's
+# build, the untimed warm-up and the first timed solve: two solves, so each gets under half
+# of what is left (a warm-started backend's later cases and a convergence recording also
+# make two solves in one step of the runner). 0.45 = 0.9 / 2 leaves a tenth for the solver's
+# build, the iteration a solver is in when its limit passes (it checks its clock between
+# iterations) and handing the row back, so that a solve that stops itself at its limit is a
+# time_limit row and not a killed worker. A warm-up that stops at the limit ends the case
+# at once (every repeat a time_limit row), so a solver build of up to about half the
+# timeout is covered there too. Verification is a step of its own, with the whole
+# timeout_s. In-process runs (ocsuite run --in-process) have no time limit.
+SOLVE_SHARE_OF_TIMEOUT = 0.45
+MIN_TIME_LIMIT_S = 0.01  # what a solver is given when the setup left less (the runner is about to stop it)
+
+
+def solve_time_limit(case: Case, setup_s: float) -> float | None:
+    """The wall time each solve of a case may take, given ``setup_s`` seconds spent on its
+    setup so far (None: no limit, in-process)."""
+    if case.executor == "in-process":
+        return None
+    return max(MIN_TIME_LIMIT_S, SOLVE_SHARE_OF_TIMEOUT * (case.timeout_s - setup_s))
 
 
 def _first_line(err: BaseException) -> str:
@@ -51,6 +82,16 @@ def _first_line(err: BaseException) -> str:
         # call level; the last line is the solver's own text ("Uncaught error in Bonmin")
         return f"{type(err).__name__}: {lines[-1].strip()}"[:300]
     return lines[0][:300] if lines else type(err).__name__
+
+
+def _error_text(err: BaseException) -> str:
+    """A row's message for an exception: its whole text, whose first line is the one-line
+    summary (:func:`_first_line`); where that summary is not the text's own first line
+    (CasADi's nested calls), the summary comes first and the whole text after it. The
+    store keeps a long text whole in the artifacts (``records.MESSAGE_LIMIT``)."""
+    summary = _first_line(err)
+    text = f"{type(err).__name__}: {err}".strip()
+    return text if text.startswith(summary) else f"{summary}\n{text}"
 
 
 class Cache:
@@ -108,12 +149,15 @@ def run_case(case: Case, instance: Instance, cache: Cache) -> Row:
 
 
 def run_repeats(cases: list[Case], instance: Instance, cache: Cache,
-                mark: Callable[[int], None] = _ignore, deliver: Callable[[Row], None] = _ignore) -> list[Row]:
+                mark: Callable[[int], None] = _ignore, deliver: Callable[[Row], None] = _ignore,
+                raise_errors: bool = False) -> list[Row]:
     """The repeats of one case (equal ``Case.batch``, in order): set up once, the timed
     solves back to back, then each answer verified and scored; ``deliver`` gets each row
     as soon as it is finished. ``mark(k)`` says that the k-th repeat's step begins (its
     solve, with the setup for the first; later its verification), so that a runner can
-    time each step out and charge a crash to the repeat it happened in.
+    time each step out and charge a crash to the repeat it happened in. An exception of a
+    backend, smoother or model makes its rows ``error`` rows, or, with ``raise_errors``
+    (``ocsuite run --in-process``), propagates with its traceback.
 
     A row's ``wall_time_s`` is its share of the worker's time: its own solve and
     verification, and for the first repeat the setup (build, warm-up)."""
@@ -125,8 +169,10 @@ def run_repeats(cases: list[Case], instance: Instance, cache: Cache,
     try:
         setup = _prepare(cases[0], instance, cache, rows)
     except Exception as err:  # a failing backend or model costs the case's rows only
+        if raise_errors:
+            raise
         for row in rows:
-            row.status, row.message = "error", _first_line(err)
+            row.status, row.message = "error", _error_text(err)
     results: list[SolveResult | None] = [None] * len(rows)
     if setup is not None:
         solver, data = setup.solver, setup.data
@@ -142,8 +188,10 @@ def run_repeats(cases: list[Case], instance: Instance, cache: Cache,
                 done = time.perf_counter()
                 row.solve_time_s = done - t
             except Exception as err:
+                if raise_errors:
+                    raise
                 done = time.perf_counter()
-                row.status, row.message = "error", _first_line(err)
+                row.status, row.message = "error", _error_text(err)
             spent[k] += done - last
             last = done
     history = None
@@ -157,9 +205,11 @@ def run_repeats(cases: list[Case], instance: Instance, cache: Cache,
         mark(k)
         if setup is not None and result is not None:
             try:
-                _judge(setup, case, instance, row, result)
+                _judge(setup, case, instance, row, result, raise_errors)
             except Exception as err:
-                row.status, row.message = "error", _first_line(err)
+                if raise_errors:
+                    raise
+                row.status, row.message = "error", _error_text(err)
         if k == 0 and history is not None:
             row.convergence = _history_arrays(setup, case, history)
         row.finish(spent[k] + time.perf_counter() - last)
@@ -196,7 +246,9 @@ def _history_arrays(setup: _Setup, case: Case, history: Convergence) -> dict[str
 
 def _prepare(case: Case, instance: Instance, cache: Cache, rows: list[Row]) -> _Setup | None:
     """The solver (built and warmed up at the group's first case that needs it) and the
-    data of a case; None when the rows are already final (unavailable, skipped)."""
+    data of a case; None when the rows are already final (unavailable, skipped: a known
+    timeout of the problem's table, or a formulation the backend declines)."""
+    started = time.perf_counter()
     backend = registry.backends().get(case.backend)
     smoother = registry.smoother_registry().get(case.smoother)
 
@@ -216,6 +268,10 @@ def _prepare(case: Case, instance: Instance, cache: Cache, rows: list[Row]) -> _
     scale = backend.tolerance_scale(case.settings)
     every(objective_sense=problem.objective_sense(instance), warm_start=backend.warm_start, tolerance_scale=scale)
     formulation_name = case.formulation
+    reason = known_timeout(problem, case.instance, formulation_name, case.backend, case.settings)
+    if reason is not None:
+        every(status="skipped", message=f"known timeout: {reason}")
+        return None
 
     form_key = problem.formulation_key(instance, formulation_name)
     shapes_reference = problem.smooths == "reference"
@@ -244,16 +300,38 @@ def _prepare(case: Case, instance: Instance, cache: Cache, rows: list[Row]) -> _
                 raise FormulationError(f"problem {problem.name}: formulation {formulation_name!r} refused: {err}") from None
             t += time.perf_counter() - checked
             cache.formulations[form_key] = formulation
-        solver = backend.build(formulation, case.settings)
+        declined = backend.skip(formulation)
+        if declined is not None:  # no solver is built; every repeat of the case says why
+            every(status="skipped", message=declined)
+            return None
+        limit = solve_time_limit(case, time.perf_counter() - started)
+        solver = _build(backend, formulation, case.settings, limit)
         rows[0].build_time_s = time.perf_counter() - t
         cache.solvers[form_key] = solver
-        solver.solve(data)  # untimed warm-up
+        warm_up = solver.solve(data)  # untimed warm-up
     elif backend.warm_start:
-        solver.solve(data)  # untimed: the timed repeats start from the state this case leaves
+        warm_up = solver.solve(data)  # untimed: the timed repeats start from the state this case leaves
+    else:
+        warm_up = None
+    if getattr(warm_up, "status", None) == "time_limit":
+        # each timed repeat would stop at the limit too: charged, not run (the runner's clock
+        # of the first repeat then holds the setup and one solve, never two at the limit)
+        text = warm_up.message or warm_up.backend_status
+        every(status="time_limit", backend_status=warm_up.backend_status, iterations=warm_up.iterations,
+              message=f"the untimed warm-up solve stopped at the solver's time limit"
+                      f"{f' ({text})' if text else ''}; the timed repeats were not run, each would stop there too")
+        return None
     return _Setup(problem, smoother, solver, data, scaled_tolerances(instance, scale, problem.tolerances_key), shapes_reference)
 
 
-def _judge(setup: _Setup, case: Case, instance: Instance, row: Row, result: SolveResult) -> None:
+def _build(backend: Any, formulation: Any, settings: str, time_limit_s: float | None) -> Any:
+    """``backend.build`` with the solve time limit, where its ``build`` takes one."""
+    if time_limit_s is None or not takes_time_limit(backend.build):
+        return backend.build(formulation, settings)
+    return backend.build(formulation, settings, time_limit_s=time_limit_s)
+
+
+def _judge(setup: _Setup, case: Case, instance: Instance, row: Row, result: SolveResult, raise_errors: bool = False) -> None:
     """Verify one repeat's answer with the problem's model; smooth and score its motion."""
     problem, smoother, formulation_name = setup.problem, setup.smoother, case.formulation
     row.status, row.backend_status, row.message = result.status, result.backend_status, result.message
@@ -278,8 +356,10 @@ def _judge(setup: _Setup, case: Case, instance: Instance, row: Row, result: Solv
         try:
             trajectory = smoother.smooth(motion)
         except Exception as err:
+            if raise_errors:
+                raise
             row.smooth_time_s = time.perf_counter() - t
-            row.status, row.message = "error", f"smoother: {_first_line(err)}"
+            row.status, row.message = "error", f"smoother: {_error_text(err)}"
             return
         row.smooth_time_s = time.perf_counter() - t
         row.metrics.update(problem.score_motion(instance, formulation_name, result.x, trajectory))

@@ -226,6 +226,18 @@ def build(instance: Instance, formulation: str):
     return NLPSequence(key=key, nlp=single.point_nlp(robot, criterion, d["redundancy"], d["extension_margin_mm"], key))
 
 
+# What the transcription needs from particular solvers (NLP.solver_options, merged over
+# every settings profile's options):
+# - fatrop: mu_linear_decrease_factor 0.1 (default 0.2): the monotone barrier update then
+#   reaches mu_min in fewer iterations (at 360 points 34 instead of 45).
+# - sqpmethod with hpipm: hpipm needs a convex QP, and the Hessian of eq. 10 is indefinite:
+#   the negative eigenvalues of each diagonal block are clipped (the blocks keep the stage
+#   structure). eigen-reflect converged linearly (69 SQP iterations at 36 points, max_iter
+#   at 360); clipped, 46 and 226.
+TRANSCRIPTION_SOLVER_OPTIONS = {"fatrop": {"fatrop.mu_linear_decrease_factor": 0.1},
+                                "sqpmethod-hpipm": {"convexify_strategy": "eigen-clip"}}
+
+
 def _transcription(instance: Instance, robot: CableRobot, criterion: str, key: str) -> NLP:
     import casadi as ca
 
@@ -262,7 +274,8 @@ def _transcription(instance: Instance, robot: CableRobot, criterion: str, key: s
         ubg += [0.0, 0.0] + [ext_max] * 3
     return NLP(key=key, x=ca.vertcat(*x), p=p, f=objective, g=ca.vertcat(*g),
                lbx=np.array(lbx, float), ubx=np.array(ubx, float),
-               lbg=np.array(lbg, float), ubg=np.array(ubg, float), kind="ocp")
+               lbg=np.array(lbg, float), ubg=np.array(ubg, float), kind="ocp",
+               solver_options=TRANSCRIPTION_SOLVER_OPTIONS)
 
 
 def _point_parameters(instance: Instance) -> np.ndarray:

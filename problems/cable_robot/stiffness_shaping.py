@@ -324,6 +324,14 @@ def point_terms(robot: CableRobot, l1, l2, point, w, u, formulation: str):
     return objective, equilibrium, delta
 
 
+# What the point NLPs need from particular solvers (NLP.solver_options, merged over every
+# settings profile's options). The exact Lagrange Hessian of the stiffness criteria is
+# indefinite away from the optimum ("Indefinite Hessian detected"): qpOASES then returns
+# steps to the variable bounds and sqpmethod cycles; clipping the Hessian's negative
+# eigenvalues keeps every QP subproblem convex.
+POINT_SOLVER_OPTIONS = {"sqpmethod": {"convexify_strategy": "eigen-clip"}}
+
+
 def point_nlp(robot: CableRobot, formulation: str, redundancy: str, margin: float, key: str) -> NLP:
     """The parametric NLP of eq. 7, p = (x_e, y_e, w_x, w_y, u_x, u_y, l_12, l_22, l_32)."""
     import casadi as ca
@@ -341,6 +349,7 @@ def point_nlp(robot: CableRobot, formulation: str, redundancy: str, margin: floa
         lbx=np.full(n, lo), ubx=np.full(n, hi),
         lbg=np.array([0.0, 0.0] + [margin] * 3),
         ubg=np.array([0.0, 0.0] + [robot.max_extension] * 3),
+        solver_options=POINT_SOLVER_OPTIONS,
     )
 
 

@@ -23,11 +23,16 @@ re-simulates itself.
   while the best plan is "no pulse".
 - ``optimal-schedule-dp``: the same choice by exhaustive dynamic programming over the
   quantised displacement sums: the exact reference for the two integer programs.
+
+Time limits: a loop with a time limit checks its clock once per impulse period and stops
+at the limit (status ``time_limit``, no answer); the integer programs of one period are
+small (about 0.6 s each) and run to their end.
 """
 
 from __future__ import annotations
 
 import itertools
+import time
 
 import numpy as np
 
@@ -39,6 +44,7 @@ CONTROLLERS = ("pid-impulse", "limit-cycle-offset", "dead-zone-only", "optimal-s
 # the controllers have no tolerance to set: both profiles run the same law, and a row is
 # verified by re-simulating its decisions (no tolerance to scale)
 PROFILES = {name: Profile(options={c: {} for c in CONTROLLERS}) for name in ("default", "high_accuracy")}
+# no controller has a time option of its own: the loop's clock is the limit (_Loop)
 PULSE_CHARGE = 1e-3  # per pulse, as a fraction of d1: breaks ties towards fewer pulses
 
 
@@ -50,17 +56,22 @@ def _quantised_width(task, error: float) -> int:
 
 
 class _Loop:
-    """Runs a decision rule over every impulse period of a task."""
+    """Runs a decision rule over every impulse period of a task, within ``time_limit_s``."""
 
-    def __init__(self, task, rule):
-        self.task, self.rule = task, rule
+    def __init__(self, task, rule, time_limit_s: float | None = None):
+        self.task, self.rule, self.time_limit_s = task, rule, time_limit_s
 
     def solve(self, data) -> SolveResult:
         task = self.task
         task.reset(data.reference)
         decisions = []
         state = {"enabled": True}
-        for _ in range(task.periods):
+        started = time.perf_counter()
+        for period in range(task.periods):
+            if self.time_limit_s is not None and time.perf_counter() - started >= self.time_limit_s:
+                return SolveResult(x=None, status="time_limit", backend_status=f"{period}/{task.periods} periods run",
+                                   message=f"stopped at the time limit ({self.time_limit_s:.3g} s) after {period} of "
+                                           f"{task.periods} impulse periods")
             width, sign, enabled = self.rule(task, task.error(), state)
             task.apply(width, sign, enabled)
             decisions.append((width, sign, int(enabled)))
@@ -105,8 +116,8 @@ class RuleBackend(Backend):
         self.name = self.options_key = name
         self.rule = rule
 
-    def build(self, formulation, settings: str) -> _Loop:
-        return _Loop(formulation, self.rule)
+    def build(self, formulation, settings: str, time_limit_s: float | None = None) -> _Loop:
+        return _Loop(formulation, self.rule, time_limit_s)
 
 
 # -- receding-horizon schedules -----------------------------------------------------------------
@@ -228,9 +239,9 @@ class ScheduleBackend(Backend):
             return bool(ca.has_conic("cbc"))
         return True
 
-    def build(self, formulation, settings: str) -> _Loop:
+    def build(self, formulation, settings: str, time_limit_s: float | None = None) -> _Loop:
         rule = DPSchedule(formulation) if self.solver == "dp" else MILPSchedule(formulation, self.solver)
-        return _Loop(formulation, rule)
+        return _Loop(formulation, rule, time_limit_s)
 
 
 BACKENDS = [

@@ -15,6 +15,18 @@ from ocsuite.plotting import safe_name
 from ocsuite.plotting import save as _save
 from ocsuite.problems.friction.impulse_scheduling import is_draw
 
+READ_LABELS = {"rest": "at rest", "period": "one impulse period after the pulse started", "peak": "at its peak"}
+
+
+def _bundled_table(instance: str) -> dict | None:
+    """The displacement table of the bundled instance of that name (None: no such instance)."""
+    from ocsuite.problems.friction import impulse_scheduling as im
+    from ocsuite.problems.instances import bundled_file, load_instance_file
+
+    found = [i for i in load_instance_file(bundled_file(im.INSTANCE_FILE)) if i.name == instance]
+    return im.table_artifacts(found[0]) if found else None
+
+
 def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> list[tuple[str, Path]]:
     """Fig. 6 (displacement table), Figs. 7 and 9 (responses) and the Monte-Carlo errors."""
     plt = _pyplot()
@@ -25,10 +37,12 @@ def impulse_scheduling(frame: pd.DataFrame, run_dir: Path, out_dir: Path) -> lis
         return out
     stored = rows[rows["artifact"].notna()].sort_values(["instance", "backend", "settings", "repeat"])
     arrays = _load(run_dir, stored.iloc[0]) if len(stored) else None
-    if arrays is not None and "table" in arrays:  # rows of a run before the table was stored have none
+    if arrays is not None and "table" not in arrays:  # a row stored before its table was: the bundled instance's
+        arrays = _bundled_table(stored.iloc[0].instance)
+    if arrays is not None:
         fig, ax = plt.subplots(figsize=(6, 3.6))
         widths_ms = arrays["table_widths_ms"]
-        ax.plot(widths_ms, arrays["table"], "o-", ms=3, label="as the controllers read it")
+        ax.plot(widths_ms, arrays["table"], "o-", ms=3, label=f"{READ_LABELS[str(arrays['displacement_read'])]} (the controllers' table)")
         ax.plot(widths_ms, arrays["table_seen"], "s--", ms=2, lw=0.8, label="one impulse period after the pulse started")
         step_ms = widths_ms[0]
         ax.axvspan(0, widths_ms[int(arrays["table_first_plastic"])] - step_ms / 2, color="0.9", label="mostly elastic (springs back)")

@@ -464,13 +464,19 @@ def verify(instance: Instance, formulation: str, x: np.ndarray, given: ControlDa
     artifacts = {}
     if not is_draw(instance.name):
         # the response, and the displacement table the controllers used (Fig. 6), for the figures
-        d = _design(instance)
-        artifacts = {"t": t, "position": positions, "reference": reference, "inputs": inputs,
-                     "table_widths_ms": d["widths"] * d["sample"] * 1e3, "table": d["table"], "table_seen": d["table_seen"],
-                     "table_first_plastic": np.array(d["usable"][0]), "table_d1_d2": np.array([d["d1"], d["d2"]]),
-                     "pulse_height": np.array(float(instance.data["controller"]["pulse_height"]))}
+        artifacts = {"t": t, "position": positions, "reference": reference, "inputs": inputs, **table_artifacts(instance)}
     return Verification(verified=bool(valid), objective=final, primal_residual=0.0 if valid else 1.0,
                         metrics=metrics, artifacts=artifacts)
+
+
+def table_artifacts(instance: Instance) -> dict:
+    """The displacement table the controllers use (Fig. 6) as arrays, for the figures."""
+    d = _design(instance)
+    controller = {**CHOICES, **instance.data["controller"]}
+    return {"table_widths_ms": d["widths"] * d["sample"] * 1e3, "table": d["table"], "table_seen": d["table_seen"],
+            "table_first_plastic": np.array(d["usable"][0]), "table_d1_d2": np.array([d["d1"], d["d2"]]),
+            "pulse_height": np.array(float(controller["pulse_height"])),
+            "displacement_read": np.array(str(controller["displacement_read"]))}
 
 
 def motion(instance: Instance, formulation: str, x: np.ndarray) -> None:

@@ -9,13 +9,24 @@ is then called for every case of the group, in plan order.
 Settings profiles: each backend family (a module) keeps one table, ``PROFILES``, that
 maps every profile to the options of each of its solvers and to the verification
 tolerance the profile is judged at (a factor on the instance file's tolerances), as
-qpbenchmark pairs its solver settings with a tolerance.
+qpbenchmark pairs its solver settings with a tolerance. A profile holds what a profile
+means (tolerances, iteration budgets, quiet output); options that one problem's
+formulation needs (a convexification of its indefinite Hessian, a barrier update tuned on
+it) are declared by the formulation (``solver_options``) and merged over the profile's
+(:meth:`Backend.options_for`).
+
+Time limits: ``build`` gets the wall time one solve may take; each family maps it onto its
+solvers' own limits in one table beside its ``PROFILES`` (``TIME_LIMIT_OPTIONS``), and a
+solve that stops there says ``time_limit``. A solver without a limit of its own is left to
+the worker's hard timeout.
 """
 
 from __future__ import annotations
 
 import abc
 import importlib.util
+import inspect
+import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal, Protocol, get_args
 
@@ -29,7 +40,8 @@ if TYPE_CHECKING:
 #: A row's status. ``optimal``/``feasible``: the backend's word that it solved the case
 #: (the problem's own check decides ``success``); ``time_limit``: the solver stopped itself
 #: at the case's time limit; ``timeout``: the worker was stopped at it; ``skipped``: the
-#: backend declined the formulation (:meth:`Backend.skip`) and the case did not run.
+#: case did not run (the backend declined the formulation, :meth:`Backend.skip`; the
+#: problem lists it as a known timeout; or there is nothing to smooth).
 Status = Literal["optimal", "feasible", "infeasible", "max_iter", "time_limit", "timeout", "crashed",
                  "error", "unavailable", "skipped"]
 STATUSES: tuple[str, ...] = get_args(Status)
@@ -93,51 +105,191 @@ class BuiltSolver(Protocol):
     def solve(self, data: Any) -> SolveResult: ...
 
 
-class Backend(abc.ABC):
-    """Base class: ``name``, accepted ``kinds``, the Python packages it needs, and its
-    family's settings table (``profiles``, keyed by profile, options under ``options_key``).
-    A subclass must set ``name`` and ``kinds`` and implement :meth:`build`; registration
-    refuses one that does not, naming the member (:func:`check_backend_members`).
+def merge_options(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``over`` merged over it, recursively where both values are dicts (a
+    problem that adds one ``qpsol_options`` entry keeps the family's others).
 
-    ``warm_start`` says whether a built solver carries state from one ``solve`` to the
-    next (a hot-started active set): the worker then solves each case once, untimed,
-    before its timed repeats, so that every timed repeat starts from the state that the
-    case's own solve leaves. A cold backend's solves are independent of each other.
+    >>> merge_options({"tol": 1e-8, "qpsol_options": {"printLevel": "none"}},
+    ...               {"qpsol_options": {"enableRegularisation": True}})
+    {'tol': 1e-08, 'qpsol_options': {'printLevel': 'none', 'enableRegularisation': True}}
+    """
+    merged = dict(base)
+    for key, value in over.items():
+        merged[key] = (merge_options(merged[key], value) if isinstance(value, dict) and isinstance(merged.get(key), dict)
+                       else value)
+    return merged
+
+
+def declared_options(formulation: Any, options_key: str) -> dict[str, Any]:
+    """The options a formulation declares for one solver (its ``solver_options`` entry under
+    ``options_key``; a sequence's come from its NLP); empty where it declares none."""
+    inner = getattr(formulation, "nlp", None) if getattr(formulation, "kind", None) == "nlp-sequence" else None
+    declared = getattr(inner if inner is not None else formulation, "solver_options", None) or {}
+    return dict(declared.get(options_key, {}))
+
+
+def variable_count(formulation: Any) -> int | None:
+    """The number of variables one solve of a formulation has: an NLP's ``x``, a sequence
+    step's, a QP's ``q``; None for a kind without one (a control loop, a batch of LPs)."""
+    if getattr(formulation, "kind", None) == "nlp-sequence":
+        formulation = formulation.nlp
+    x = getattr(formulation, "x", None)
+    if x is not None and hasattr(x, "numel"):
+        return int(x.numel())
+    q = getattr(formulation, "q", None)
+    return int(np.size(q)) if q is not None else None
+
+
+def takes_time_limit(method: Any) -> bool:
+    """Whether a backend's ``build`` (or ``build_nlp``) takes ``time_limit_s``: one written
+    before the argument existed is still built, without a time limit (the worker's hard
+    timeout still stops it)."""
+    try:
+        parameters = inspect.signature(method).parameters
+    except (TypeError, ValueError):
+        return False
+    return "time_limit_s" in parameters or any(p.kind is p.VAR_KEYWORD for p in parameters.values())
+
+
+class Backend(abc.ABC):
+    """Base class of a solver backend. A subclass must set :attr:`name` and :attr:`kinds`
+    and implement :meth:`build`; registration refuses one that does not, naming the member
+    (:func:`check_backend_members`). Everything else has a default.
+
+    Example, a backend of one solver with a settings table::
+
+        class MySolver(Backend):
+            name, kinds, packages = "my-solver", ("qp",), ("my_solver",)
+            profiles = {"default": Profile({"my-solver": {}}),
+                        "high_accuracy": Profile({"my-solver": {"eps": 1e-10}}, tolerance_scale=0.1)}
+            options_key = "my-solver"
+
+            def build(self, formulation, settings, time_limit_s=None):
+                return MyBuiltSolver(formulation, self.options_for(formulation, settings), time_limit_s)
     """
 
     name: str = ""
+    """The backend's name in rows, suites and on the command line (``casadi-ipopt``)."""
     kinds: tuple[str, ...] = ()
+    """The formulation kinds it accepts (some of :data:`ocsuite.formulation.FORMULATION_KINDS`);
+    the planner pairs it with every formulation of one of them."""
     packages: tuple[str, ...] = ()
+    """The importable modules it needs; :meth:`available` is False while one is missing."""
     profiles: dict[str, Profile] = {}
+    """The family's settings table: profile name -> :class:`Profile` (empty: no options, and
+    every profile is judged at the instance file's tolerances)."""
     options_key: str = ""
+    """This backend's key in each profile's ``options`` (and in a formulation's
+    ``solver_options``): backends of one family share a table and differ in their key."""
     warm_start: bool = False
-    #: the backend's colour in every figure (an entry of :data:`ocsuite.plotting.PALETTE`);
-    #: empty: one of the palette's spare entries, by a hash of the name
+    """Whether a built solver carries state from one ``solve`` to the next (a hot-started
+    active set): the worker then solves each case once, untimed, before its timed repeats,
+    so that every timed repeat starts from the state that the case's own solve leaves. A
+    cold backend's solves are independent of each other."""
     colour: str = ""
+    """The backend's colour in every figure (an entry of :data:`ocsuite.plotting.PALETTE`);
+    empty: one of the palette's spare entries, by a hash of the name."""
 
     def available(self) -> bool:
+        """Whether every module of :attr:`packages` can be imported here (found, not imported).
+
+        Returns:
+            False makes every case of the backend an ``unavailable`` row, and ``ocsuite list``
+            prints :meth:`install_hint`.
+        """
         return all(importlib.util.find_spec(p) is not None for p in self.packages)
 
     def install_hint(self) -> str:
-        """How to install the backend where it is not installed ("" where that is unknown)."""
+        """How to install the backend where it is not installed.
+
+        Returns:
+            A command such as ``"pip install my_solver"``; "" where nothing is missing or the
+            way is unknown.
+        """
         missing = [p for p in self.packages if importlib.util.find_spec(p) is None]
         return f"pip install {' '.join(missing)}" if missing else ""
 
     def options(self, settings: str) -> dict[str, Any]:
-        """The solver options of a settings profile (from the family's table; none for a
-        backend without a table, such as a test plugin)."""
+        """The solver options of a settings profile, from the family's table.
+
+        Args:
+            settings: a profile name (:data:`SETTINGS`).
+
+        Returns:
+            A copy of ``profiles[settings].options[options_key]``; empty for a profile the
+            table lacks, or a backend without a table (a test plugin). A formulation's own
+            options come on top of these: :meth:`options_for`.
+
+        Example: ``registry.get_backend("casadi-ipopt").options("high_accuracy")["ipopt.tol"]``
+        is ``1e-11``.
+        """
         profile = self.profiles.get(settings)
         return dict(profile.options[self.options_key]) if profile is not None else {}
 
+    def options_for(self, formulation: Any, settings: str) -> dict[str, Any]:
+        """The options the solver gets for one built formulation under a profile.
+
+        Args:
+            formulation: what the problem built (its ``solver_options`` may hold options
+                under :attr:`options_key`: see :class:`ocsuite.formulation.NLP`).
+            settings: a profile name.
+
+        Returns:
+            :meth:`options` with the formulation's declared options merged over them (the
+            formulation's win; nested dicts are merged, :func:`merge_options`).
+        """
+        return merge_options(self.options(settings), declared_options(formulation, self.options_key))
+
     def tolerance_scale(self, settings: str) -> float:
-        """Factor on the instance file's verification tolerances for this profile."""
+        """The factor on the instance file's verification tolerances for a profile.
+
+        Args:
+            settings: a profile name.
+
+        Returns:
+            ``profiles[settings].tolerance_scale``; 1.0 for a profile the table lacks. A
+            row is judged at the instance's tolerances times this (``1e-3``: a thousand
+            times tighter than the file's).
+        """
         profile = self.profiles.get(settings)
         return profile.tolerance_scale if profile is not None else 1.0
 
+    def skip(self, formulation: Any) -> str | None:  # noqa: ARG002 (the default declines nothing)
+        """Whether the backend declines a built formulation, and why.
+
+        Called by the worker after the formulation is built and before :meth:`build`: a
+        reason makes every repeat of the case a ``skipped`` row with the reason as its
+        message, no solver is built and the run goes on.
+
+        Args:
+            formulation: what the problem built, of one of :attr:`kinds`.
+
+        Returns:
+            None to solve it (the default), or one line saying why not, such as
+            ``"casadi-sqpmethod: 6474 variables, above the 1000 a dense method is run on
+            (its max_variables)"`` (:class:`NLPBackend` declines by ``max_variables``).
+        """
+        return None
+
     @abc.abstractmethod
-    def build(self, formulation: Any, settings: str) -> BuiltSolver:
-        """A solver for one built formulation (one of ``kinds``) under a settings profile;
-        its ``solve(data)`` is then called once per case of the group."""
+    def build(self, formulation: Any, settings: str, time_limit_s: float | None = None) -> BuiltSolver:
+        """A solver for one built formulation under a settings profile.
+
+        Called once per solver group (formulation and profile); the returned solver's
+        ``solve(data)`` is then called once per case of the group, in plan order.
+
+        Args:
+            formulation: what the problem built, of one of :attr:`kinds`.
+            settings: a profile name; the options are :meth:`options_for`.
+            time_limit_s: the wall time one ``solve`` may take, in seconds (None: no
+                limit). A solver with a time limit of its own gets it (the family maps it
+                in one table, beside its ``PROFILES``), and a solve that stops at it says
+                ``time_limit``; a solver without one ignores it and is stopped by the
+                worker's hard timeout (status ``timeout``).
+
+        Returns:
+            A :class:`BuiltSolver`.
+        """
 
 
 def check_backend_members(backend: Backend) -> list[str]:
@@ -155,36 +307,66 @@ def check_backend_members(backend: Backend) -> list[str]:
 
 
 class NLPBackend(Backend):
-    """An NLP solver; it also runs ``nlp-sequence`` formulations, one solve per step."""
+    """An NLP solver; it also runs ``nlp-sequence`` formulations, one solve per step.
+
+    ``max_variables``: a dense method (one that factors n x n matrices every iteration)
+    sets it, and :meth:`skip` declines an NLP with more variables (a sequence by the size
+    of one step)."""
 
     kinds = ("nlp", "nlp-sequence")
+    max_variables: int | None = None
+
+    def skip(self, formulation: Any) -> str | None:
+        count = variable_count(formulation)
+        if self.max_variables is not None and count is not None and count > self.max_variables:
+            return (f"{self.name}: {count} variables, above the {self.max_variables} a dense method is run on "
+                    "(its max_variables)")
+        return None
 
     @abc.abstractmethod
-    def build_nlp(self, nlp: Any, settings: str) -> BuiltSolver:
-        """A solver for one :class:`~ocsuite.formulation.NLP`."""
+    def build_nlp(self, nlp: Any, settings: str, time_limit_s: float | None = None) -> BuiltSolver:
+        """A solver for one :class:`~ocsuite.formulation.NLP` (arguments as :meth:`build`)."""
 
-    def build(self, formulation: Any, settings: str) -> BuiltSolver:
+    def build(self, formulation: Any, settings: str, time_limit_s: float | None = None) -> BuiltSolver:
+        """A solver for an NLP, or for a sequence (:class:`SequenceSolver`); for a sequence
+        the time limit is the whole sequence's: each step's solver gets half of it, and no
+        step starts after the other half has passed."""
         if formulation.kind == "nlp-sequence":
-            return SequenceSolver(self.build_nlp(formulation.nlp, settings))
-        return self.build_nlp(formulation, settings)
+            half = None if time_limit_s is None else time_limit_s / 2
+            return SequenceSolver(self._build_nlp(formulation.nlp, settings, half), half)
+        return self._build_nlp(formulation, settings, time_limit_s)
+
+    def _build_nlp(self, nlp: Any, settings: str, time_limit_s: float | None) -> BuiltSolver:
+        if time_limit_s is None or not takes_time_limit(self.build_nlp):
+            return self.build_nlp(nlp, settings)
+        return self.build_nlp(nlp, settings, time_limit_s=time_limit_s)
 
 
 class SequenceSolver:
     """Solves the steps of a sequence in order; the answer is every step's x, stacked.
 
     A step that fails still hands its x (or, without a finite one, the previous answer)
-    to the next step; the problem's verification counts the failed points.
+    to the next step; the problem's verification counts the failed points. With
+    ``time_limit_s``, no step starts once the sequence has run that long: the solve then
+    says ``time_limit`` and has no answer.
     """
 
-    def __init__(self, inner: BuiltSolver):
+    def __init__(self, inner: BuiltSolver, time_limit_s: float | None = None):
         self.inner = inner
+        self.time_limit_s = time_limit_s
 
     def solve(self, data: Any) -> SolveResult:
         answers: list[np.ndarray] = []
         statuses: list[str] = []
         iterations, backend_time = 0, 0.0
         first_text = ""
+        started = time.perf_counter()
         for k in range(data.count):
+            if self.time_limit_s is not None and time.perf_counter() - started >= self.time_limit_s:
+                return SolveResult(x=None, status="time_limit", backend_status=f"{k}/{data.count} steps run",
+                                   iterations=iterations, backend_time_s=backend_time,
+                                   message=f"stopped at the time limit ({self.time_limit_s:.3g} s) after {k} of "
+                                           f"{data.count} steps")
             step = data.step(k, answers)
             result = self.inner.solve(step)
             x = result.x if result.x is not None and np.all(np.isfinite(result.x)) else None

@@ -19,6 +19,7 @@ formulation (a formulation that breaks it is refused, the row says which rule):
   ``F(x_k, u_k, x_{k+1}) = 0``).
 - ``qp``: ``P`` square of the size of ``q``, and each of ``G``/``h``, ``A``/``b`` given together.
 - ``nlp-sequence``: its ``nlp`` keeps the ``nlp`` contract.
+- every kind with ``solver_options``: a dict of dicts (options key -> that solver's options).
 """
 
 from __future__ import annotations
@@ -40,6 +41,17 @@ class NLP:
     control problem (x_0, u_0, x_1, ...; each stage's gap constraints
     x_{k+1} - f(x_k, u_k) = 0 followed by its path constraints), which structure-exploiting
     solvers such as fatrop and hpipm need.
+
+    ``solver_options``: options that this formulation needs from particular solvers, keyed
+    by a backend family's options key (``Backend.options_key``: ``"ipopt"``, ``"fatrop"``,
+    ``"sqpmethod"``, ``"slsqp"``, ...), each a dict of that solver's options. They hold for
+    every settings profile and are merged over the profile's options when the backend
+    builds its solver (the formulation's win; nested dicts such as ``qpsol_options`` are
+    merged key by key: ``Backend.options_for``). A profile's tolerances and iteration
+    budgets stay the family's: they are what the profile is judged at. Example, the
+    barrier update that the slider-planning transcription is solved with::
+
+        NLP(..., kind="ocp", solver_options={"fatrop": {"fatrop.mu_linear_decrease_factor": 0.1}})
     """
 
     key: str
@@ -52,6 +64,7 @@ class NLP:
     lbg: np.ndarray
     ubg: np.ndarray
     kind: str = "nlp"
+    solver_options: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -87,7 +100,8 @@ class SequenceData:
 class QP:
     """min 1/2 x^T P x + q^T x s.t. G x <= h, A x = b, lb <= x <= ub (qpsolvers' convention,
     dense arrays; None where absent). ``least_squares = (M, y)`` when the QP is the bounded
-    least-squares problem min |M x - y|^2 / 2 (then P = M^T M, q = -M^T y)."""
+    least-squares problem min |M x - y|^2 / 2 (then P = M^T M, q = -M^T y).
+    ``solver_options``: as :class:`NLP`'s."""
 
     key: str
     P: np.ndarray
@@ -100,16 +114,19 @@ class QP:
     ub: np.ndarray | None = None
     least_squares: tuple | None = None
     kind: str = field(default="qp", init=False)
+    solver_options: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
 class LPBatch:
     """Independent LPs min c^T x s.t. A_ub x <= b_ub, A_eq x = b_eq, bounds (kind ``lp-batch``);
-    each entry of ``problems`` is a dict with those keys (scipy.optimize.linprog's names)."""
+    each entry of ``problems`` is a dict with those keys (scipy.optimize.linprog's names);
+    ``solver_options``: as :class:`NLP`'s."""
 
     key: str
     problems: list
     kind: str = field(default="lp-batch", init=False)
+    solver_options: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -204,6 +221,10 @@ def check_formulation(formulation: Any, kinds: frozenset[str] | None = None) -> 
         for a, b in (("G", "h"), ("A", "b")):
             if (getattr(formulation, a) is None) != (getattr(formulation, b) is None):
                 raise FormulationError(f"qp: {a} and {b} are given together or not at all")
+    declared = getattr(formulation.nlp if isinstance(formulation, NLPSequence) else formulation, "solver_options", {})
+    if not isinstance(declared, dict) or not all(isinstance(k, str) and isinstance(v, dict) for k, v in declared.items()):
+        raise FormulationError("solver_options: expected a dict of options key -> dict of that solver's options, "
+                               f"got {declared!r:.80}")
 
 
 def _check_nlp(nlp: NLP) -> None:

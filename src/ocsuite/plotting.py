@@ -22,7 +22,7 @@ PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e
            "#393b79", "#637939", "#8c6d31", "#843c39", "#7b4173", "#6b6ecf", "#b5cf6b", "#e7ba52", "#d6616b", "#ce6dbd",
            "#aec7e8", "#ffbb78", "#98df8a", "#ff9896", "#c5b0d5", "#c49c94", "#f7b6d2", "#c7c7c7", "#dbdb8d", "#9edae5",
            "#5254a3", "#8ca252", "#bd9e39", "#ad494a", "#a55194", "#9c9ede", "#cedb9c", "#e7cb94", "#e7969c", "#de9ed6")
-SPARE_FROM = 30
+SPARE_FROM = 32
 
 
 def backend_colour(name: str) -> str:

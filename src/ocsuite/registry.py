@@ -16,6 +16,7 @@ every command that does not need it works. Problems register under ``ocsuite.pro
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.metadata
 import os
@@ -36,6 +37,7 @@ _PLUGINS: list[str] = []
 _LOADED = False
 
 
+@functools.lru_cache(maxsize=None)
 def installed_version(name: str) -> str | None:
     """The installed version of the distribution ``name`` (None where it is not installed)."""
     try:
@@ -48,6 +50,13 @@ def _provider(point: importlib.metadata.EntryPoint) -> str:
     dist = getattr(point, "dist", None)
     if dist is None:
         return f"module {point.module}"
+    # Name and Version from the metadata's headers alone: ``dist.metadata`` parses the whole
+    # file, long description included (ocsuite's holds the README), at every access
+    text = dist.read_text("METADATA") or dist.read_text("PKG-INFO") or ""
+    headers = dict(line.split(": ", 1) for line in text.split("\n\n", 1)[0].splitlines()
+                   if ": " in line and not line[:1].isspace())
+    if headers.get("Name") and headers.get("Version"):
+        return f"{headers['Name']} {headers['Version']}"
     return f"{dist.metadata['Name']} {dist.version}"
 
 
@@ -57,9 +66,10 @@ def load_entry_points(group: str) -> list[tuple[str, Any, str]]:
     loaded = []
     _BROKEN.setdefault(group, {})
     for point in sorted(importlib.metadata.entry_points(group=group), key=lambda p: (p.name, p.value)):
-        where = f"{group}:{point.name} ({point.value})"
+        source = _provider(point)
+        where = f"{group}:{point.name} ({point.value}) of {source}"
         try:
-            loaded.append((where, point.load(), _provider(point)))
+            loaded.append((where, point.load(), source))
         except Exception as err:  # any import-time failure of someone else's package
             mark_broken(group, point.name, f"entry point {where}: cannot load it ({type(err).__name__}: {err})")
     return loaded
@@ -106,11 +116,11 @@ def _load_group(group: str, kind: type, register) -> None:
         point = where.split(":", 1)[1].split(" ", 1)[0]
         members = list(family) if isinstance(family, (list, tuple)) else None
         if members is None or not all(isinstance(b, kind) for b in members):
-            mark_broken(group, point, f"entry point {where} ({source}): expected a list of {kind.__name__} objects")
+            mark_broken(group, point, f"entry point {where}: expected a list of {kind.__name__} objects")
             continue
         missing = [f"{b.name or type(b).__name__}: {m}" for b in members for m in check_backend_members(b)] if kind is Backend else []
         if missing:
-            mark_broken(group, point, f"entry point {where} ({source}): {missing[0]}")
+            mark_broken(group, point, f"entry point {where}: {missing[0]}")
             continue
         for member in members:
             register(member)

@@ -1,6 +1,7 @@
-"""An example external problem: the point of a disc nearest to a target,
-min |x - t|^2 subject to |x|^2 <= r^2, an NLP any NLP backend of ocsuite can solve.
-The answer is checked in closed form: x* = t when |t| <= r, else r t / |t|."""
+"""A problem distribution the tests install by putting a dist-info beside this folder on
+the path (``tests/test_plugin_problems.py``): the point of a disc nearest to a target,
+min |x - t|^2 subject to |x|^2 <= r^2, checked in closed form, with one claim; and a twin
+whose verification raises. Neither is in any bundled suite."""
 
 from __future__ import annotations
 
@@ -8,26 +9,36 @@ from pathlib import Path
 
 import numpy as np
 
-from ocsuite.problems.base import Problem
+from ocsuite.claims import Claim, fmt, rows_of
 from ocsuite.formulation import NLP, NLPData, Verification
+from ocsuite.problems.base import Problem
 from ocsuite.problems.instances import Instance, file_schema
 
 _point = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}
+VERIFY_ERROR = "verification failed on purpose\nits second line"
 
 
-class NearestPoint(Problem):
-    name = "nearest_point"
+def _largest_error(frame):
+    rows = rows_of(frame, "test_disc", "*")
+    if not len(rows):
+        return None
+    error = float(rows["metric_error_to_closed_form"].max())
+    return fmt(error), error <= 1e-6
+
+
+class Disc(Problem):
+    name = "test_disc"
     formulation_version = 1
     motion_kind = "none"
-    schema = file_schema("nearest_point", {"name": {"type": "string", "minLength": 1}, "target": _point,
-                                           "radius": {"type": "number", "exclusiveMinimum": 0}})
-    instance_files = ("nearest_point.toml",)
+    schema = file_schema("test_disc", {"name": {"type": "string", "minLength": 1}, "target": _point,
+                                       "radius": {"type": "number", "exclusiveMinimum": 0}})
+    instance_files = ("test_disc.toml",)
     package_dir = Path(__file__).resolve().parent
-    paper = "an example package"
+    paper = "the tests' own"
+    tolerances_key = None
 
     def expand(self, doc: dict, source: str) -> list[Instance]:
-        defaults = doc.get("defaults", {})
-        return [Instance(self.name, raw["name"], {**defaults, **raw}, source) for raw in doc["instance"]]
+        return [Instance(self.name, raw["name"], dict(raw), source) for raw in doc["instance"]]
 
     def formulations(self, instance: Instance) -> tuple[str, ...]:
         return ("disc",)
@@ -62,5 +73,24 @@ class NearestPoint(Problem):
         return Verification(verified=error <= 1e-6 and violation <= 1e-7, objective=float(np.sum((x - target) ** 2)),
                             primal_residual=violation, metrics={"error_to_closed_form": error})
 
+    def claims(self) -> list[Claim]:
+        return [Claim(key="test-disc-closed-form", paper="the tests", statement="every answer is the closed form's",
+                      paper_value="0", rule="largest error at most 1e-6", check=_largest_error)]
 
-PROBLEM = NearestPoint()
+
+class RaisingDisc(Disc):
+    """The same problem, whose verification raises."""
+
+    name = "test_disc_raising"
+    schema = file_schema("test_disc_raising", Disc.schema["properties"]["instance"]["items"]["properties"])
+    instance_files = ("test_disc_raising.toml",)
+
+    def verify(self, instance: Instance, formulation: str, x, data=None) -> Verification:
+        raise RuntimeError(VERIFY_ERROR)
+
+    def claims(self) -> list[Claim]:
+        return []
+
+
+DISC = Disc()
+RAISING_DISC = RaisingDisc()
