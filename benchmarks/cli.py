@@ -10,11 +10,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import datetime as _dt
-import importlib
 import os
 import shlex
 import sys
-import threading
 from dataclasses import replace
 from pathlib import Path
 
@@ -291,9 +289,8 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
                     log.warning(warning)
                     print(f"ocsuite: warning: {warning}", file=sys.stderr)
                 bar, update = _progress_bar(len(cases))
-                if args.executor != "in-process":  # in-process, a thread importing would share the solves' interpreter
-                    # the report's imports (pandas and its tables: 0.4 s) load while the workers solve
-                    threading.Thread(target=importlib.import_module, args=("ocsuite.benchmarks.report",), daemon=True).start()
+                # nothing of the command's own runs while the workers time their solves: the
+                # report's imports (pandas and its tables, about 0.5 s) wait for the last row
                 try:
                     stats = execute(cases, store, instances, store.run_info().get("plugins", []), update)
                 except Exception as err:

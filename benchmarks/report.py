@@ -37,6 +37,7 @@ from ocsuite.benchmarks.reporting.figures import PROFILE_TAUS, commit_label, con
 from ocsuite.plotting import cached_figures, file_digest, frame_digest
 from ocsuite.benchmarks.comparing.history import change_blocks, read_history
 from ocsuite.benchmarks.reporting.limitations import limitations_table
+from ocsuite.benchmarks.reporting.scaling import MEASURES, scaling_blocks, scaling_figures
 from ocsuite.benchmarks.running.store import REPORT_MARKER, RunStore, check_report_dir, load_results, mark_report_dir
 from ocsuite import cache
 from ocsuite.problems import get_problem, problem_names
@@ -70,11 +71,13 @@ def backend_table(frame: pd.DataFrame, name: str) -> Table:
 def aggregates_blocks(frame: pd.DataFrame, name: str) -> list:
     table = aggregate_table(frame)
     rows = [[r.settings, r.backend, str(r.rows), f"{100 * r.success_rate:.1f}%", f"{100 * r.false_success_rate:.1f}%",
-             _fmt(r.shifted_geomean_s * 1e3), f"{r.relative_to_best:.2f}"] for r in table.itertuples()]
+             _fmt(r.shifted_geomean_s * 1e3), f"{r.relative_to_best:.2f}", _fmt(r.peak_rss_mb_median, 4),
+             _fmt(r.peak_rss_mb_max, 4)] for r in table.itertuples()]
     return [Text("Shifted geometric mean of solve time (shift 1 ms; a failure costs its time limit), and its ratio "
-                 "to the best backend of the same settings."),
+                 "to the best backend of the same settings; the median and the largest peak resident memory of "
+                 "the rows (peak_rss_mb)."),
             document.table(name, ["settings", "backend", "rows", "success", "false success", "shifted geomean (ms)",
-                                  "x best"], rows)]
+                                  "x best", "median peak RSS (MiB)", "max peak RSS (MiB)"], rows)]
 
 
 def instance_table(frame: pd.DataFrame, name: str) -> Table:
@@ -153,6 +156,7 @@ def blocks_of(frame: pd.DataFrame, info: dict, figures: dict, history: pd.DataFr
             blocks += get_problem(problem).report_blocks(group)
         if figures.get(problem):
             blocks += [Heading(3, "Figures"), *(Figure(title, path) for title, path in figures[problem])]
+    blocks += scaling_blocks(frame)
     claims, sensitivity = claims_tables(frame)
     # the papers' sections are those of the problems with rows in the run (a plugin's run has none of the bundled)
     configuration = configuration_rows(sorted(set(frame["problem"])))
@@ -229,7 +233,8 @@ CONVERGENCE_COLUMNS = ["instance", "formulation", "backend", "settings", "smooth
 
 # what the harness measured: a problem's figures draw answers, not these, so a new run of
 # the same code and answers finds its figures drawn
-MEASURED = ["run_id", "build_time_s", "solve_time_s", "smooth_time_s", "wall_time_s", "backend_solve_time_s"]
+MEASURED = ["run_id", "build_time_s", "solve_time_s", "smooth_time_s", "wall_time_s", "backend_solve_time_s",
+            "peak_rss_mb"]
 
 
 def figure_jobs(frame: pd.DataFrame, run_dir: Path, out_dir: Path, profiles: dict,
@@ -254,6 +259,11 @@ def figure_jobs(frame: pd.DataFrame, run_dir: Path, out_dir: Path, profiles: dic
         jobs.append((f"{problem}/profile", (frame_digest(profiles[problem]),),
                      partial(_profile_figure, profiles[problem], problem, out_dir)))
         rows = frame[frame["problem"] == problem]
+        if "size" in rows and rows["size"].notna().any():
+            columns = [c for c in ("size", "formulation", "backend", "settings", "success", "repeat",
+                                   *(m for m, _ in MEASURES)) if c in rows]
+            jobs.append((f"{problem}/scaling", (frame_digest(rows[columns]), problem),
+                         partial(scaling_figures, rows, problem, out_dir)))
         if "convergence" in rows and rows["convergence"].notna().any():
             inputs = (frame_digest(rows[CONVERGENCE_COLUMNS]), _artifacts_digest(run_dir, rows, "convergence"), problem)
             jobs.append((f"{problem}/convergence", inputs, partial(convergence_figures, rows, Path(run_dir), problem, out_dir)))
@@ -284,7 +294,8 @@ def write_report(run_dir: Path, out: Path | None = None, base: Path | None = Non
             progress.set_postfix_str(name, refresh=True)
             drawn[name] = cached_figures(name, inputs, draw, out_dir)
             progress.update()
-        figures = {p: drawn.get(f"{p}/figures", []) + drawn[f"{p}/profile"] + drawn.get(f"{p}/convergence", [])
+        figures = {p: drawn.get(f"{p}/figures", []) + drawn[f"{p}/profile"] + drawn.get(f"{p}/scaling", [])
+                   + drawn.get(f"{p}/convergence", [])
                    for p in profiles}
         trends = {name.split("/")[0]: found for name, found in drawn.items() if name.endswith("/trend")}
         progress.set_postfix_str("tables and claims", refresh=True)

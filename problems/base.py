@@ -141,6 +141,12 @@ class Problem(abc.ABC):
         A wrong answer must come back ``verified=False``."""
 
     # -- optional hooks -------------------------------------------------------------------------
+    def size(self, instance: Instance) -> float | None:
+        """The instance's size along the axis cost grows with (the path's points, the planning
+        horizon, the matrix order), recorded in the rows' ``size`` column for the cost-against-
+        size figures and slopes; None where the problem has no such axis."""
+        return None
+
     def motion(self, instance: Instance, formulation: str, x) -> Any | None:
         """The motion a smoother turns the answer into (None: nothing to smooth)."""
         return None

@@ -6,6 +6,8 @@ import ctypes
 import time
 from pathlib import Path
 
+import numpy as np
+
 from ocsuite.backend import Backend, Profile
 from ocsuite.solvers.casadi_nlp import PROFILES as CASADI_PROFILES
 from ocsuite.solvers.casadi_nlp import CasadiNLPBackend
@@ -175,3 +177,31 @@ class EndlessIpoptBackend(CasadiNLPBackend):
 
 
 BACKENDS.append(EndlessIpoptBackend())
+
+
+# -- a solve that holds a big array: its case's peak memory is that much higher --------------------
+BIG_ARRAY_MB = 200
+
+
+class _BigArray:
+    def __init__(self, inner):
+        self.inner = inner
+
+    def solve(self, data):
+        block = np.ones(BIG_ARRAY_MB * 2**20 // 8)  # written, so every page is resident (np.zeros would not be)
+        try:
+            return self.inner.solve(data)
+        finally:
+            del block
+
+
+class BigArrayBackend(Backend):
+    """casadi-ipopt, each solve holding a BIG_ARRAY_MB array (freed when it returns)."""
+
+    name, kinds = "test-big-array", ("nlp",)
+
+    def build(self, formulation, settings, time_limit_s=None):
+        return _BigArray(CasadiNLPBackend("ipopt").build(formulation, settings, time_limit_s))
+
+
+BACKENDS.append(BigArrayBackend())

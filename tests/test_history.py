@@ -59,9 +59,9 @@ def test_complete_runs_append_and_the_report_draws_the_trend(tmp_path):
     paper = claims[claims["scope"] == "paper"]["reproduced"].value_counts()
     extensions = claims[claims["scope"] != "paper"]["reproduced"].value_counts()
     # the paper's claims and the suite's extensions are counted apart
-    assert summary[1].startswith(f"paper claims: {paper.get('yes', 0)} yes, {paper.get('no', 0)} no, {paper['not run']} not run; "
+    assert summary[1].startswith(f"paper claims: {paper.get('yes', 0)} yes, {paper.get('no', 0)} no, {paper.get('not run', 0)} not run; "
                                  "suite extensions (robustness ")
-    assert summary[1].endswith(f"): {extensions.get('yes', 0)} yes, {extensions.get('no', 0)} no, {extensions['not run']} not run")
+    assert summary[1].endswith(f"): {extensions.get('yes', 0)} yes, {extensions.get('no', 0)} no, {extensions.get('not run', 0)} not run")
     assert summary[2] == f"report: {tmp_path / 'report' / 'report.md'}, {tmp_path / 'report' / 'report.html'}"
     assert summary[3].startswith(f"tables: {tmp_path / 'report' / 'tables'}/ (") and "## " not in proc.stdout
     assert (tmp_path / "report" / "inverse_accommodation_trend.png").stat().st_size > 1000

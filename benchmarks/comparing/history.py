@@ -27,6 +27,7 @@ import pandas as pd
 
 from ocsuite.benchmarks.reporting import document
 from ocsuite.benchmarks.reporting.aggregates import aggregate_table
+from ocsuite.benchmarks.reporting.scaling import solve_slopes
 from ocsuite.benchmarks.reporting.figures import commit_label
 from ocsuite.benchmarks.running.readers import HISTORY_COLUMNS, read_history_file, read_history_table, warn
 from ocsuite.benchmarks.running.store import WriteFailed, load_results, write_text_atomic
@@ -51,6 +52,10 @@ def summarise(run_dir: Path) -> pd.DataFrame:
     summary = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=COLUMNS)
     summary = summary.assign(run_id=info.get("run_id"), started_utc=info.get("started_utc"),
                              git_commit=info.get("git_commit"), git_dirty=info.get("git_dirty"), suite=info.get("suite"))
+    slopes = solve_slopes(frame)
+    if len(slopes):  # a run with sizes (the scaling suite): the slope of solve time against size, watched too
+        summary = summary.merge(slopes, on=["problem", "settings", "backend"], how="left")
+        return summary[[*COLUMNS, "solve_time_slope"]]
     return summary[COLUMNS]
 
 
@@ -111,6 +116,8 @@ METRICS = {
     # x1.25, as ocsuite compare's --factor
     "time": Metric("shifted_geomean_s", log=True, noise_floor=math.log(1.02), min_change=math.log(1.25)),
     "success": Metric("success_rate", log=False, noise_floor=0.02, min_change=0.05),
+    # the slope of solve time against size (runs with sizes only): a step of 0.2 or more
+    "slope": Metric("solve_time_slope", log=False, noise_floor=0.05, min_change=0.2),
 }
 # the penalty per segment, in units of noise variance x ln(runs): asv's information criterion
 # counts 4 degrees of freedom per breakpoint
@@ -168,6 +175,8 @@ def changes(history: pd.DataFrame) -> pd.DataFrame:
     for suite, runs in history.groupby("suite", sort=True):
         order = {run: k for k, run in enumerate(dict.fromkeys(runs["run_id"]))}
         for name, metric in METRICS.items():
+            if metric.column not in runs:  # a history from before the column (or of runs without sizes)
+                continue
             series = []
             for key, group in runs.groupby(["problem", "settings", "backend"], sort=True):
                 values = group[metric.column].astype(float)
@@ -203,6 +212,8 @@ def since(history: pd.DataFrame, found: pd.DataFrame, commit: str) -> pd.DataFra
 def _value(metric: str, value: float) -> str:
     if metric == "success":
         return f"{100 * value:.1f}%"
+    if metric == "slope":
+        return f"{value:.2f}"
     return f"{value * 1e3:.3g} ms" if value < 1 else f"{value:.3g} s"
 
 
@@ -223,5 +234,6 @@ def change_blocks(history: pd.DataFrame) -> list:
             document.Text("Steps that the piecewise-constant fit of each series (penalised least squares, as asv's step "
                           "detection) finds beyond the run-to-run noise: in the shifted geometric mean of solve time by "
                           f"x{math.exp(METRICS['time'].min_change):.2f} or more, in the success rate by "
-                          f"{100 * METRICS['success'].min_change:.0f} points or more; each at the first run of the new level."),
+                          f"{100 * METRICS['success'].min_change:.0f} points or more, in the slope of solve time against size (runs "
+                          f"with sizes) by {METRICS['slope'].min_change:g} or more; each at the first run of the new level."),
             document.table("history-changes", CHANGE_HEADER, change_rows(changes(history)))]

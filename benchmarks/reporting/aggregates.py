@@ -16,6 +16,9 @@ over the rows each backend attempted (not ``unavailable`` or ``skipped`` ones).
   it was run on (the suites leave slow pairs out of some instances), so every share is
   in [0, 1] and the share at tau = 1 is the share of its cases it wins (ties count for
   every tied backend).
+
+- the median and the largest peak resident memory of the rows (``peak_rss_mb``, MiB),
+  NaN where no row has one (a run written before the column, or every row crashed).
 """
 
 from __future__ import annotations
@@ -47,10 +50,13 @@ def aggregate_table(frame: pd.DataFrame) -> pd.DataFrame:
     frame = frame[~frame["status"].isin(NOT_ATTEMPTED)]
     for (settings, backend), g in frame.groupby(["settings", "backend"], sort=True):
         reported = g["status"].isin(SUCCESS_STATUSES)
+        peak = pd.to_numeric(g["peak_rss_mb"], errors="coerce").dropna() if "peak_rss_mb" in g else pd.Series(dtype=float)
         rows.append({"settings": settings, "backend": backend, "rows": len(g),
                      "success_rate": float(g["success"].mean()),
                      "false_success_rate": float((reported & ~g["verified"]).mean()),
-                     "shifted_geomean_s": shifted_geometric_mean(charged_times(g))})
+                     "shifted_geomean_s": shifted_geometric_mean(charged_times(g)),
+                     "peak_rss_mb_median": float(peak.median()) if len(peak) else np.nan,
+                     "peak_rss_mb_max": float(peak.max()) if len(peak) else np.nan})
     table = pd.DataFrame(rows)
     if len(table):
         best = table.groupby("settings")["shifted_geomean_s"].transform("min")

@@ -1,6 +1,7 @@
 """The data of the interactive HTML page: per problem and settings profile, Plotly figures
 (as plain JSON: data and layout) of the performance profile, the solve times per backend,
-the success and false-success rates, the objective per instance, the trend across runs
+the success and false-success rates, the objective per instance, the peak memory per backend,
+the solve time against size (runs with sizes), the trend across runs
 and, where the run has convergence histories, per instance and formulation the objective
 gap and the infeasibilities against iteration and against time. ``dashboard.js`` in the
 page picks the figures of the selected problem and settings and shows the traces of the
@@ -22,7 +23,7 @@ from ocsuite.benchmarks.reporting.figures import CONVERGENCE_PANELS, backend_col
 from ocsuite.backend import SUCCESS_STATUSES
 
 SCRIPT = Path(__file__).with_name("dashboard.js")
-PLOTS = ("profile", "times", "success", "objectives", "trend")
+PLOTS = ("profile", "times", "success", "objectives", "memory", "scaling", "trend")
 
 
 def _e(value) -> str:
@@ -115,6 +116,55 @@ def objectives_figure(rows: pd.DataFrame, problem: str, settings: str) -> dict:
                                             yaxis={"title": {"text": "median objective"}})}
 
 
+def memory_figure(rows: pd.DataFrame, problem: str, settings: str) -> dict | None:
+    """The peak resident memory (``peak_rss_mb``) of every attempted case, one box of points
+    per backend (the repeats of a case share one value: one point per case); None where no
+    row has one (a run written before the column)."""
+    if "peak_rss_mb" not in rows:
+        return None
+    rows = rows[~rows["status"].isin(NOT_ATTEMPTED) & (pd.to_numeric(rows["peak_rss_mb"], errors="coerce") > 0)]
+    if rows.empty:
+        return None
+    data = []
+    for backend, g in rows.groupby("backend", sort=True):
+        per = g.groupby(["instance", "formulation", "smoother"], sort=True)["peak_rss_mb"].max().reset_index()
+        text = [f"{_e(instance)}<br>{_e(formulation)}, {_e(smoother)}"
+                for instance, formulation, smoother in zip(per["instance"], per["formulation"], per["smoother"])]
+        colour = backend_colour(backend)
+        data.append(_trace(backend, type="box", y=[_num(float(v), 4) for v in per["peak_rss_mb"]], hovertext=text,
+                           boxpoints="all", jitter=0.6, pointpos=0, hoveron="points", fillcolor="rgba(0,0,0,0)",
+                           marker={"color": colour, "size": 4, "opacity": 0.7}, line={"color": colour, "width": 1},
+                           hovertemplate="%{hovertext}<br>%{y:.4g} MiB<extra>%{fullData.name}</extra>"))
+    return {"data": data, "layout": _layout(f"{problem}: peak resident memory per case ({settings})", showlegend=False,
+                                            yaxis={"title": {"text": "peak RSS (MiB)"}})}
+
+
+def scaling_figure(rows: pd.DataFrame, problem: str, settings: str) -> dict | None:
+    """Cost against size, log-log: the median solve time of the successful rows at each size,
+    one line per backend and formulation, the fitted slope in the legend (None where no backend
+    has successful rows at two sizes)."""
+    from ocsuite.benchmarks.reporting.scaling import slope_rows
+
+    if "size" not in rows:
+        return None
+    slopes = slope_rows(rows)
+    slopes = slopes[slopes["measure"] == "solve time (s)"]
+    if slopes.empty:
+        return None
+    data = []
+    for row in slopes.itertuples():
+        sizes = [float(v) for v in row.sizes.split(", ")]
+        medians = [float(v) for v in row.medians.split(", ")]
+        label = f"{row.backend} ({row.formulation}), slope {row.slope:.2f}"
+        data.append(_trace(row.backend, type="scatter", mode="lines+markers", x=[_num(v) for v in sizes],
+                           y=[_num(v, 4) for v in medians], name=_e(label),
+                           line={"color": backend_colour(row.backend), "width": 1.5}, marker={"size": 5},
+                           hovertemplate="size %{x:.4g}: %{y:.4g} s<extra>%{fullData.name}</extra>"))
+    return {"data": data, "layout": _layout(f"{problem}: solve time against size ({settings})",
+                                            xaxis={"type": "log", "title": {"text": "size"}},
+                                            yaxis={"type": "log", "title": {"text": "median solve time (s)"}})}
+
+
 def trend_figure(history: pd.DataFrame, problem: str, settings: str) -> dict | None:
     rows = history[(history["problem"] == problem) & (history["settings"] == settings)]
     if rows.empty:
@@ -184,6 +234,8 @@ def dashboard_data(frame: pd.DataFrame, profiles: dict[str, pd.DataFrame], histo
             figures = {"profile": profile_figure(profile, problem, name) if compared else None,
                        "times": times_figure(rows, problem, name), "success": success_figure(rows, problem, name),
                        "objectives": objectives_figure(rows, problem, name),
+                       "memory": memory_figure(rows, problem, name),
+                       "scaling": scaling_figure(rows, problem, name),
                        "trend": trend_figure(history, problem, name) if history is not None else None}
             convergence = convergence_data(histories, name)
             if convergence:

@@ -94,9 +94,13 @@ CORE_COLUMNS = (
 # numbers, NaN where a row has none: a column of a run whose every row lacks one (each
 # crashed) is still numeric in the table
 NUMBER_COLUMNS = ("objective", "primal_residual", "iterations", "build_time_s", "solve_time_s", "smooth_time_s",
-                  "wall_time_s", "backend_solve_time_s", "timeout_s", "tolerance_scale")
-EXTRA_COLUMNS = ("case_id", "objective_sense", "backend_solve_time_s", "timeout_s", "executor", "workers",
-                 "warm_start", "tolerance_scale", "formulation_version", "schema_version")
+                  "wall_time_s", "backend_solve_time_s", "peak_rss_mb", "timeout_s", "tolerance_scale",
+                  "size", "variables", "constraints", "nonzeros")
+EXTRA_COLUMNS = ("case_id", "objective_sense", "backend_solve_time_s", "peak_rss_mb", "timeout_s", "executor",
+                 "workers", "warm_start", "tolerance_scale", "formulation_version", "schema_version")
+# columns added while the schema version stayed: rows written before them lack them (NaN in the
+# table), so a run of that version still loads and ROW_SCHEMA does not require them
+OPTIONAL_COLUMNS = ("peak_rss_mb",)
 
 
 @dataclass
@@ -133,10 +137,19 @@ class Row:
     smooth_time_s: float = 0.0
     wall_time_s: float = math.nan
     backend_solve_time_s: float | None = None
+    # MiB: the process's peak resident memory over the case's build, warm-up and timed solves
+    # (ocsuite.benchmarks.running.memory); None where no worker measured it (crashed, timeout)
+    peak_rss_mb: float | None = None
     backend_status: str = ""
     message: str = ""
     warm_start: bool | None = None
     tolerance_scale: float | None = None
+    # how large the case is: the problem's own size (Problem.size, e.g. the path's points)
+    # and the built formulation's variable, constraint and nonzero counts (formulation_size)
+    size: float | None = None
+    variables: int | None = None
+    constraints: int | None = None
+    nonzeros: int | None = None
     metrics: dict[str, Any] = field(default_factory=dict)
     artifacts: dict[str, Any] = field(default_factory=dict)
     convergence: dict[str, Any] = field(default_factory=dict)
@@ -179,7 +192,7 @@ def failure_message(row: Row) -> str:
 _number = {"type": ["number", "null"]}
 ROW_SCHEMA = {
     "type": "object",
-    "required": list(CORE_COLUMNS + EXTRA_COLUMNS),
+    "required": [name for name in CORE_COLUMNS + EXTRA_COLUMNS if name not in OPTIONAL_COLUMNS],
     "properties": {
         **{name: {"type": "string", "minLength": 1} for name in
            ("case_id", "suite", "problem", "instance", "formulation", "backend", "settings", "smoother",
@@ -189,12 +202,14 @@ ROW_SCHEMA = {
         "repeat": {"type": "integer", "minimum": 0}, "seed": {"type": "integer"},
         "iterations": {"type": ["integer", "null"], "minimum": 0},
         "objective": _number, "primal_residual": _number, "backend_solve_time_s": _number,
+        "peak_rss_mb": {"type": ["number", "null"], "exclusiveMinimum": 0},
         "build_time_s": {"type": "number", "minimum": 0}, "smooth_time_s": {"type": "number", "minimum": 0},
         "solve_time_s": {"type": "number"}, "wall_time_s": {"type": "number", "minimum": 0},
         "objective_sense": {"enum": ["min", "max", None]},
         "backend_status": {"type": "string"}, "message": {"type": "string"},
         "warm_start": {"type": ["boolean", "null"]}, "tolerance_scale": {"type": ["number", "null"], "exclusiveMinimum": 0},
         "schema_version": {"const": SCHEMA_VERSION},
+        "size": _number, **{name: {"type": ["integer", "null"], "minimum": 0} for name in ("variables", "constraints", "nonzeros")},
     },
     "patternProperties": {"^metric_": {}},
 }

@@ -41,13 +41,14 @@ from typing import Any, Callable
 import numpy as np
 
 from ocsuite import registry
+from ocsuite.benchmarks.running import memory
 from ocsuite.benchmarks.running.known_timeouts import known_timeout
 from ocsuite.benchmarks.running.records import Case, Row
 from ocsuite.problems import get_problem
 from ocsuite.problems.instances import Instance
 from ocsuite.backend import Convergence, SolveResult, takes_time_limit
 from ocsuite.errors import InputError
-from ocsuite.formulation import FormulationError, check_formulation
+from ocsuite.formulation import FormulationError, check_formulation, formulation_size
 
 MAX_STORED_SAMPLES = 1000  # of a smoothed trajectory kept for the figures (scores use every sample)
 # Each solve's time limit (Backend.build's time_limit_s) is this share of what the case's
@@ -99,6 +100,7 @@ class Cache:
 
     def __init__(self) -> None:
         self.formulations: dict[str, Any] = {}
+        self.sizes: dict[str, dict] = {}  # formulation key -> its variable, constraint and nonzero counts
         self.solvers: dict[str, Any] = {}
         self.group: tuple | None = None
 
@@ -160,8 +162,12 @@ def run_repeats(cases: list[Case], instance: Instance, cache: Cache,
     (``ocsuite run --in-process``), propagates with its traceback.
 
     A row's ``wall_time_s`` is its share of the worker's time: its own solve and
-    verification, and for the first repeat the setup (build, warm-up)."""
+    verification, and for the first repeat the setup (build, warm-up). Every row's
+    ``peak_rss_mb`` is the process's peak resident memory over the setup and the timed
+    solves (:mod:`~ocsuite.benchmarks.running.memory`), reset before and read after them,
+    outside the timed solves."""
     rows = [Row.for_case(case) for case in cases]
+    peak_reset = memory.reset_peak()
     spent = [0.0] * len(rows)
     last = time.perf_counter()
     mark(0)
@@ -194,6 +200,9 @@ def run_repeats(cases: list[Case], instance: Instance, cache: Cache,
                 row.status, row.message = "error", _error_text(err)
             spent[k] += done - last
             last = done
+    peak = memory.peak_rss_mib(peak_reset)
+    for row in rows:
+        row.peak_rss_mb = peak
     history = None
     if setup is not None and cases[0].convergence and getattr(setup.solver, "record", None) is not None:
         mark(0)
@@ -298,8 +307,10 @@ def _prepare(case: Case, instance: Instance, cache: Cache, rows: list[Row]) -> _
                 check_formulation(formulation, problem.formulation_kinds(formulation_name))
             except FormulationError as err:
                 raise FormulationError(f"problem {problem.name}: formulation {formulation_name!r} refused: {err}") from None
+            cache.sizes[form_key] = formulation_size(formulation)
             t += time.perf_counter() - checked
             cache.formulations[form_key] = formulation
+        every(size=problem.size(instance), **cache.sizes.get(form_key, {}))
         declined = backend.skip(formulation)
         if declined is not None:  # no solver is built; every repeat of the case says why
             every(status="skipped", message=declined)
@@ -321,6 +332,7 @@ def _prepare(case: Case, instance: Instance, cache: Cache, rows: list[Row]) -> _
               message=f"the untimed warm-up solve stopped at the solver's time limit"
                       f"{f' ({text})' if text else ''}; the timed repeats were not run, each would stop there too")
         return None
+    every(size=problem.size(instance), **cache.sizes.get(form_key, {}))
     return _Setup(problem, smoother, solver, data, scaled_tolerances(instance, scale, problem.tolerances_key), shapes_reference)
 
 

@@ -398,6 +398,9 @@ class InverseAccommodation(Problem):
     def verify(self, instance, formulation, x, data=None):
         return verify(instance, formulation, x)
 
+    def size(self, instance):
+        return float(instance.data["n"])  # the accommodation matrix's order: n^2 unknowns
+
     def claims(self):
         from ocsuite.problems.accommodation.claims import INVERSE_CLAIMS
 

@@ -324,6 +324,10 @@ class AccommodationRegion(Problem):
     def verify(self, instance, formulation, x, data=None):
         return verify(instance, formulation, x)
 
+    def size(self, instance):
+        grid = instance.data["grid"]
+        return float(grid["x"][2] * grid["y"][2])  # LPs in the grid
+
     def claims(self):
         from ocsuite.problems.accommodation.claims import REGION_CLAIMS
 

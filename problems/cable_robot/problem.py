@@ -79,6 +79,9 @@ class SliderPlanning(Problem):
     def verify(self, instance, formulation, x, data=None):
         return sp.verify(instance, formulation, x)
 
+    def size(self, instance):
+        return float(instance.data["point_count"])  # the path's points: the transcription's stages
+
     def claims(self):
         from ocsuite.problems.cable_robot.claims import PLANNING_CLAIMS
 

@@ -222,6 +222,9 @@ class MILPSchedule:
         return self._cbc
 
 
+DP_MAX_PLANS = 2e6  # plans the exhaustive search holds (each a sum, a charge and a first pulse)
+
+
 class ScheduleBackend(Backend):
     kinds = ("control",)
     profiles = PROFILES
@@ -238,6 +241,16 @@ class ScheduleBackend(Backend):
 
             return bool(ca.has_conic("cbc"))
         return True
+
+    def skip(self, formulation) -> str | None:
+        """The exhaustive search enumerates (1 + 2 plastic widths)^horizon plans at once: past
+        DP_MAX_PLANS its tables would not fit in memory (8 periods of 8 widths: 7e9 plans)."""
+        if self.solver != "dp":
+            return None
+        horizon = int(formulation.controller.get("planning_periods", 2))
+        plans = (1 + 2 * len(formulation.usable)) ** horizon
+        return (f"the exhaustive search would enumerate {plans:.3g} plans over {horizon} periods "
+                f"(more than {DP_MAX_PLANS:.0e}, whose tables would not fit in memory)") if plans > DP_MAX_PLANS else None
 
     def build(self, formulation, settings: str, time_limit_s: float | None = None) -> _Loop:
         rule = DPSchedule(formulation) if self.solver == "dp" else MILPSchedule(formulation, self.solver)

@@ -65,7 +65,7 @@ CONTROLLER_SCHEMA = {
                    "pulse_height": _number,
                    "k_pwm": {"anyOf": [_positive, {"const": "eq8"}]},
                    "kp": _number, "ki": _number, "kd": _number,
-                   "planning_periods": {"type": "integer", "minimum": 1, "maximum": 4},
+                   "planning_periods": {"type": "integer", "minimum": 1, "maximum": 8},
                    "displacement_read": {"enum": ["rest", "period", "peak"]},
                    "plastic_fraction": {"type": "number", "exclusiveMinimum": 0, "exclusiveMaximum": 1},
                    "switching_bound_fraction": {"type": "number", "exclusiveMinimum": 0, "exclusiveMaximum": 1},

@@ -37,6 +37,10 @@ class ImpulseScheduling(Problem):
     def verify(self, instance, formulation, x, data=None):
         return im.verify(instance, formulation, x, data)
 
+    def size(self, instance):
+        # the integer programs' planning horizon (the optimal-schedule controllers' axis of cost)
+        return float({**im.CHOICES, **instance.data["controller"]}["planning_periods"])
+
     def claims(self):
         from ocsuite.problems.friction.claims import CLAIMS
 

@@ -196,6 +196,23 @@ Formulation = Union[NLP, NLPSequence, QP, LPBatch, ControlFormulation]
 FormulationData = Optional[Union[NLPData, SequenceData, np.ndarray, dict]]
 
 
+def formulation_size(formulation: Any) -> dict[str, int | None]:
+    """How large a built formulation is: its variables, constraints and the nonzeros of its
+    constraint Jacobian (an NLP: from the CasADi sparsity; a QP: of G and A; a sequence:
+    one step's NLP; None where a kind has no such count)."""
+    nlp = formulation.nlp if isinstance(formulation, NLPSequence) else formulation
+    if isinstance(nlp, NLP):
+        import casadi
+
+        return {"variables": int(nlp.x.numel()), "constraints": int(nlp.g.numel()),
+                "nonzeros": int(casadi.jacobian_sparsity(nlp.g, nlp.x).nnz())}
+    if isinstance(nlp, QP):
+        rows = [m for m in (nlp.G, nlp.A) if m is not None]
+        return {"variables": int(len(np.atleast_1d(nlp.q))), "constraints": int(sum(np.shape(m)[0] for m in rows)),
+                "nonzeros": int(sum(np.count_nonzero(m) for m in rows))}
+    return {"variables": None, "constraints": None, "nonzeros": None}
+
+
 class FormulationError(ValueError):
     """A formulation breaks the contract of its kind; ``str(err)`` names the rule."""
 
