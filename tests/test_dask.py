@@ -16,7 +16,7 @@ NIGHTLY_SLICE = ["--suite", "nightly", "--problem", "inverse_accommodation,stiff
                  "scipy-lsq,pid-impulse,limit-cycle-offset,optimal-schedule-dp",
                  "--settings", "default", "--smoother", "none", "--repeats", "1"]
 # what may differ between executors: the times, who ran the case, and the run it belongs to
-VARYING = {"run_id", "executor", "workers", "build_time_s", "solve_time_s", "smooth_time_s", "wall_time_s",
+VARYING = {"run_id", "executor", "workers", "peak_rss_mb", "build_time_s", "solve_time_s", "smooth_time_s", "wall_time_s",
            "backend_solve_time_s", "artifact"}
 
 

@@ -45,7 +45,7 @@ def test_list_suites_and_the_examples_of_every_subcommand(capsys):
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith("bundled suites")
     suites = {line.split()[0]: line for line in lines[1:]}
-    assert set(suites) == {"nightly", "paper", "smoke"}
+    assert set(suites) == {"nightly", "paper", "scaling", "smoke"}
     assert " history " in suites["nightly"] and "history" not in suites["smoke"]
     assert "Every problem present, a few cases" in suites["smoke"]
     assert int(suites["smoke"].split()[1]) < int(suites["nightly"].split()[1])
