@@ -68,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
                                      "ocsuite run --in-process --problem-file accommodation/inverse_accommodation.toml "
                                      "--instance random-n3/seed=200 --backend qpsolvers-daqp --smoother none",
                                      "ocsuite run --resume results/runs/20260101T000000Z-1a2b3c"))
-    run.add_argument("--suite", help="a bundled suite by name (smoke, paper, nightly: a name without / and without the .toml "
+    run.add_argument("--suite", help="a bundled suite by name (smoke, paper, nightly, scaling: a name without / and without the .toml "
                                      "suffix is always the bundled one, whatever the current directory holds) or the path "
                                      "of a suite file (default: smoke); refused with a --problem it has no case of")
     run.add_argument("--problem-file", action="append", metavar="FILE",
@@ -113,8 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
     compare = sub.add_parser("compare", help="compare two stored runs; exit 1 on a regression",
                              **_examples("ocsuite compare results/baseline results/runs/RUN_ID",
                                          "ocsuite compare results/baseline results/runs/RUN_ID --fail-on success,missing --out compare.md"))
-    compare.add_argument("base", type=Path)
-    compare.add_argument("new", type=Path)
+    compare.add_argument("base", type=Path, help="the run directory compared against (the baseline)")
+    compare.add_argument("new", type=Path, help="the run directory under test")
     compare.add_argument("--factor", type=float, default=1.25, help="solve-time ratio that counts as slower (default 1.25)")
     compare.add_argument("--alpha", type=float, default=0.05, help="rank-test level with 3+ repeats (default 0.05)")
     compare.add_argument("--min-time", type=float, default=1e-3, help="medians below this many seconds are not timed (default 0.001)")
@@ -129,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
                             **_examples("ocsuite report results/runs/RUN_ID",
                                         "ocsuite report results/baseline --out results/",
                                         "ocsuite report results/runs/RUN_ID --compare results/baseline"))
-    report.add_argument("run_dir", type=Path)
+    report.add_argument("run_dir", type=Path, help="the run directory to report on")
     report.add_argument("--out", type=Path, metavar="OUTDIR",
                         help="directory for the report (default: the run directory): missing, empty, a run directory "
                              "or one a report was written to (it holds report-files.csv)")
@@ -311,7 +311,7 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
             from ocsuite.benchmarks.report import write_report
 
             info = store.run_info()
-            report = write_report(store.dir) if info.get("cases_done") else "none (no case has a row)"
+            report = write_report(store.dir) if info.get("cases_done") else None
     except Interrupted as stop:
         return _interrupted(args, store, stop.signum)
     except WriteFailed as err:  # a full disk, no permission: the rows on disk stay valid
@@ -320,7 +320,11 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
               file=sys.stderr)
         return INCOMPLETE
     counts = ", ".join(f"{k} {v}" for k, v in sorted(stats.statuses.items())) or "nothing left to run"
-    print(f"{store.dir}: {_count(stats.cases, 'case')} ({counts}); report {report}")
+    print(f"{store.dir}: {_count(stats.cases, 'case')} ({counts})")
+    if report is None:
+        print("report: none (no case has a row)")
+    else:
+        _print_outcome(report.parent, report)
     if not info.get("complete"):  # whatever the path that got here, an incomplete run does not end as done
         print(f"ocsuite: the run is incomplete: {info.get('cases_done', '?')} of {info.get('cases_planned', '?')} cases "
               f"have a row; finish with: {shlex.join(_resume_command(args, store))}", file=sys.stderr)
@@ -584,23 +588,36 @@ def cmd_report(args: argparse.Namespace) -> int:
     path = write_report(args.run_dir, args.out, base=args.compare)
     run = load_run(args.run_dir)
     frame, info = run.frame, run.info
-    successful = int(frame["success"].sum())
-    share = f" ({100 * successful / len(frame):.1f}%)" if len(frame) else ""
     left_out = f"; {_count(run.left_out, 'bad line')} of rows.jsonl left out" if run.left_out else ""
+    print(f"run {info.get('run_id', '?')} (suite {info.get('suite', '?')}): {_count(len(frame), 'row')}{left_out}")
+    _print_outcome(args.run_dir, path, frame)
+    return 0
+
+
+def _print_outcome(run_dir: Path, report: Path, frame=None) -> None:
+    """What a user reads first: the successes and the false ones by backend, the claims by
+    scope, how many failures are known limitations, and where the report, the dashboard and
+    the tables are."""
+    import pandas as pd
+
     from ocsuite.benchmarks.reporting.claims import scope_summary
+    from ocsuite.benchmarks.reporting.summary import limitations_line, success_line
+    from ocsuite.benchmarks.running.store import load_run, report_files
 
-    from ocsuite.benchmarks.running.store import report_files
-
-    tables = path.parent / "tables"
+    frame = load_run(run_dir).frame if frame is None else frame
+    out = report.parent
+    tables = out / "tables"
     # a run without claims has no claims table (a claims.csv there is an earlier report's)
     claims = (pd.read_csv(tables / "claims.csv", keep_default_na=False)
-              if os.path.join("tables", "claims.csv") in report_files(path.parent) else pd.DataFrame())
-    print(f"run {info.get('run_id', '?')} (suite {info.get('suite', '?')}): {_count(len(frame), 'row')}, "
-          f"{successful} successful{share}{left_out}")
+              if os.path.join("tables", "claims.csv") in report_files(out) else pd.DataFrame())
+    print(success_line(frame))
+    limitations = limitations_line(frame)
+    if limitations:
+        print(limitations)
     print(scope_summary(claims))
-    print(f"report: {path}, {path.with_suffix('.html')}")
+    print(f"report: {report}")
+    print(f"dashboard: {report.with_suffix('.html')}")
     print(f"tables: {tables}{os.sep} ({_count(len(list(tables.glob('*.csv'))), 'CSV file')})")
-    return 0
 
 
 def cmd_history(args: argparse.Namespace) -> int:

@@ -29,6 +29,7 @@ from tqdm import tqdm
 from ocsuite.benchmarks.reporting import document
 from ocsuite.benchmarks.reporting.aggregates import aggregate_table, performance_profiles
 from ocsuite.benchmarks.reporting.claims import scope_summary
+from ocsuite.benchmarks.reporting.overview import overview_html
 from ocsuite.benchmarks.reporting.dashboard import dashboard_data
 from ocsuite.benchmarks.reporting.document import Figure, Heading, Table, Text
 from ocsuite.benchmarks.reporting.document import fmt as _fmt
@@ -316,6 +317,7 @@ def write_report(run_dir: Path, out: Path | None = None, base: Path | None = Non
         data = dashboard_data(frame, profiles, history, Path(run_dir))
         claims = next((b.frame for b in blocks if isinstance(b, document.Table) and b.name == "claims"), pd.DataFrame())
         data["claims"] = scope_summary(claims)
+        data["overview"] = overview_html(frame, claims)
         (out_dir / "report.html").write_text(document.to_html(page, title, data))
         progress.update()
     mark_report_dir(out_dir, [path, out_dir / "report.html", *written, *(png for found in drawn.values() for _, png in found)])

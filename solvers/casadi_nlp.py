@@ -274,9 +274,19 @@ class CasadiSolver:
             time_s=np.array(log.stamps) - started,
             iterations=int(iterations) if iterations is not None else None)
 
+    def call(self, data) -> dict:
+        """The nlpsol call alone (what the worker times; see :class:`ocsuite.backend.BuiltSolver`)."""
+        return self.solver(**self._arguments(data))
+
     def solve(self, data) -> SolveResult:
-        sol = self.solver(**self._arguments(data))
-        stats = self.solver.stats()
+        return self.result(self.call(data))
+
+    def result(self, sol: dict) -> SolveResult:
+        """The last call's answer and statistics mapped onto a :class:`SolveResult`."""
+        try:
+            stats = self.solver.stats()
+        except RuntimeError as err:  # sqpmethod after some failed QPs: "basic_string: construction from null"
+            return SolveResult(x=None, status="error", backend_status="", message=f"{self.plugin}: stats() failed: {err}")
         iterations = stats.get("iter_count")
         status = status_of(stats)
         elapsed = stats.get("t_wall_total")

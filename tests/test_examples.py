@@ -9,6 +9,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -109,14 +110,21 @@ def test_the_resumed_example_finishes_its_run(clone):
     assert info["complete"] is True
 
 
+def documented_pages() -> list[Path]:
+    """The README and the documentation's pages."""
+    return [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md"))]
+
+
 def readme_transcripts() -> list[tuple[str, str]]:
-    """The README's ``$ ocsuite ...`` blocks: the command and the output it quotes."""
+    """The ``$ ocsuite ...`` blocks of the README and the documentation: the command and the
+    output it quotes."""
     import re
 
     out = []
-    for block in re.findall(r"```\n(\$ ocsuite .*?)```", (REPO / "README.md").read_text(), re.S):
-        command, _, quoted = block.partition("\n")
-        out.append((command[2:], quoted))
+    for page in documented_pages():
+        for block in re.findall(r"```\n(\$ ocsuite .*?)```", page.read_text(), re.S):
+            command, _, quoted = block.partition("\n")
+            out.append((command[2:], quoted))
     return out
 
 
@@ -134,13 +142,15 @@ def test_the_readme_has_transcripts():
 
 
 def regenerate_readme() -> None:
-    """Rewrite each ``$ ocsuite ...`` block of the README with what its command prints."""
-    path = REPO / "README.md"
-    text = path.read_text()
-    for command, quoted in readme_transcripts():
-        printed = _ocsuite(REPO, *shlex.split(command)[1:]).stdout
-        text = text.replace(f"$ {command}\n{quoted}", f"$ {command}\n{printed}")
-    path.write_text(text)
+    """Rewrite each ``$ ocsuite ...`` block of the README and the documentation with what its
+    command prints."""
+    printed = {command: _ocsuite(REPO, *shlex.split(command)[1:]).stdout for command, _ in readme_transcripts()}
+    for path in documented_pages():
+        text = original = path.read_text()
+        for command, quoted in readme_transcripts():
+            text = text.replace(f"$ {command}\n{quoted}", f"$ {command}\n{printed[command]}")
+        if text != original:
+            path.write_text(text)
 
 
 if __name__ == "__main__":

@@ -216,7 +216,14 @@ function __select(id, value) {
   var s = document.getElementById(id); s.value = value; s.dispatchEvent(new Event("change"));
 }
 window.addEventListener("load", function () {
-  var out = {initial: __state()};
+  var overview = document.getElementById("overview");
+  var out = {overview: {state: __state(), shown: !overview.hidden, view: !document.getElementById("problem-view").hidden,
+    cells: overview.querySelectorAll("table.matrix td.cell a").length,
+    settings_hidden: document.getElementById("select-settings").parentElement.hidden}};
+  var options = Array.prototype.map.call(document.getElementById("select-problem").options, function (o) { return o.value; });
+  out.options = options;
+  __select("select-problem", options[1]);
+  out.initial = __state();
   var summary = document.getElementById("claims-summary");
   out.claims = summary ? summary.textContent : null;
   var times = document.getElementById("plot-times");
@@ -229,7 +236,7 @@ window.addEventListener("load", function () {
 });
 function __rest(out, times) {
   out.hoverlabel = Array.prototype.map.call(times.querySelectorAll(".hoverlayer .hovertext"), function (g) { return g.textContent; });
-  var problems = Array.prototype.map.call(document.getElementById("select-problem").options, function (o) { return o.value; });
+  var problems = out.options.filter(Boolean);
   out.problems = problems;
   __select("select-problem", problems[problems.length - 1]);
   out.other_problem = __state();
@@ -248,6 +255,7 @@ function __rest(out, times) {
   out.count = table.parentElement.querySelector(".count").textContent;
   window.addEventListener("hashchange", function () {
     out.from_hash = __state();
+    out.from_hash.overview_hidden = document.getElementById("overview").hidden;
     out.resources = performance.getEntriesByType("resource").map(function (e) { return e.name; })
       .filter(function (n) { return n.indexOf("data:") !== 0; });
     out.errors = window.__errors;
@@ -295,7 +303,12 @@ def test_dashboard_in_a_headless_browser(report_dir, tmp_path):
     # the dashboard counts the papers' claims apart from the suite's extensions
     assert check["claims"].startswith("paper claims: ") and "; suite extensions (robustness " in check["claims"]
     problems = ["accommodation_region", "impulse_scheduling", "inverse_accommodation", "slider_planning", "stiffness_shaping"]
-    assert check["problems"] == problems
+    assert check["problems"] == problems and check["options"] == ["", *problems]
+    # the page opens on the overview: no problem selected, no problem's section or plots shown
+    overview = check["overview"]
+    assert overview["shown"] and not overview["view"] and overview["settings_hidden"]
+    assert overview["state"]["problem"] == "" and overview["state"]["sections"] == [] and overview["state"]["hash"] == ""
+    assert overview["cells"] > len(problems)
     first, other, one = check["initial"], check["other_problem"], check["one_backend"]
     # every plot drawn for the first problem, and only its section of tables shown
     assert first["problem"] == problems[0] and first["sections"] == [problems[0]]
@@ -329,6 +342,7 @@ def test_dashboard_in_a_headless_browser(report_dir, tmp_path):
     # a link's fragment selects the view
     from_hash = check["from_hash"]
     assert from_hash["problem"] == problems[0] and from_hash["backend"] == "scipy-highs" and from_hash["sections"] == [problems[0]]
+    assert from_hash["overview_hidden"]
 
 
 def test_markdown_escapes_what_input_can_hold():

@@ -1,5 +1,5 @@
-// The dashboard of report.html: the problem, settings and backend selectors redraw every
-// plot and filter every table; tables sort on a click on their header and filter on the
+// The dashboard of report.html: it opens on the overview across the run (no problem
+// selected); the problem, settings and backend selectors redraw every plot and filter every table; tables sort on a click on their header and filter on the
 // text typed above them. The selection is kept in the URL's fragment
 // (#problem=...&settings=...&backend=...), so a link opens the same view.
 (function () {
@@ -34,7 +34,21 @@
 
   function copy(value) { return JSON.parse(JSON.stringify(value)); }
 
+  // no problem selected: the overview across the run (its cells link to a problem's view)
+  function drawOverview() {
+    byId("overview").hidden = false;
+    byId("problem-view").hidden = true;
+    select.settings.parentElement.hidden = select.backend.parentElement.hidden = true;
+    document.querySelectorAll("[data-section-problem]").forEach(function (section) { section.hidden = true; });
+    document.querySelectorAll("table[data-name]").forEach(filterRows);
+    if (location.hash) history.replaceState(null, "", location.pathname + location.search);
+  }
+
   function draw() {
+    if (!select.problem.value) return drawOverview();
+    byId("overview").hidden = true;
+    byId("problem-view").hidden = false;
+    select.settings.parentElement.hidden = select.backend.parentElement.hidden = false;
     var problem = D.problems[select.problem.value];
     var figures = problem.settings[select.settings.value] || {};
     var backend = select.backend.value;
@@ -77,6 +91,7 @@
 
   function onProblem() {
     var problem = D.problems[select.problem.value];
+    if (!problem) return;
     fill(select.settings, Object.keys(problem.settings).sort());
     fill(select.backend, problem.backends, "all backends");
   }
@@ -125,7 +140,7 @@
 
   // the selection a fragment names (#problem=...&settings=...&backend=...); missing or unknown parts keep the default
   function apply(wanted) {
-    if (wanted.problem in D.problems) select.problem.value = wanted.problem;
+    select.problem.value = wanted.problem in D.problems ? wanted.problem : "";
     onProblem();
     if ("settings" in wanted) select.settings.value = wanted.settings;
     if ("backend" in wanted) select.backend.value = wanted.backend;
@@ -134,14 +149,14 @@
     draw();
   }
 
-  fill(select.problem, Object.keys(D.problems).sort());
+  fill(select.problem, Object.keys(D.problems).sort(), "overview");
   select.problem.addEventListener("change", function () { onProblem(); draw(); });
   select.settings.addEventListener("change", draw);
   select.backend.addEventListener("change", draw);
   if (select.convergence) select.convergence.addEventListener("change", draw);
   window.addEventListener("hashchange", function () {
     var wanted = fragment();
-    if (wanted.problem) apply(wanted);
+    if (wanted.problem || !location.hash) apply(wanted);
   });
   apply(fragment());
 })();

@@ -96,6 +96,16 @@ input.filter { font-size: 0.85em; margin-top: 0.3em; }
 .plots { display: grid; grid-template-columns: repeat(auto-fit, minmax(38em, 1fr)); gap: 0.5em; }
 .plot { border: 1px solid #ddd; min-height: 380px; }
 .convergence-choice { grid-column: 1 / -1; font-size: 0.9em; }
+[hidden] { display: none !important; }
+#overview { display: flex; flex-wrap: wrap; gap: 0 2em; align-items: flex-start; }
+#overview > h2, #overview > p, #overview > h3 { flex-basis: 100%; margin-bottom: 0.2em; }
+table.matrix caption { caption-side: top; text-align: left; font-weight: 600; padding: 0.3em 0; }
+table.matrix td.cell { white-space: nowrap; font-variant-numeric: tabular-nums; }
+table.matrix td.cell a { color: inherit; text-decoration: none; display: block; }
+table.matrix td.good, table.matrix tr:nth-child(even) td.good { background: #e3f4e1; }
+table.matrix td.mixed, table.matrix tr:nth-child(even) td.mixed { background: #fdf3d6; }
+table.matrix td.bad, table.matrix tr:nth-child(even) td.bad { background: #f9dcdc; }
+table.matrix td.none { color: #aaa; text-align: center; }
 """
 LONG_TABLE = 40  # rows: a longer table is folded into a <details> element
 # columns whose values the dashboard's selectors filter rows by
@@ -152,7 +162,10 @@ def _dashboard(data: dict) -> str:
                   '<select id="select-convergence"></select></label></div>'
                   + "".join(f'<div><div class="plot" id="plot-convergence-{axis}"></div></div>' for axis in ("iteration", "time")))
     claims = f'<p id="claims-summary">{html.escape(data["claims"])}</p>\n' if data.get("claims") else ""
-    return (f'<div id="controls">{selects}</div>\n<h2 id="dashboard">Dashboard</h2>\n{claims}<div class="plots">{plots}</div>\n'
+    overview = data.get("overview", "")  # HTML of its own (reporting.overview), not data for the script
+    data = {k: v for k, v in data.items() if k != "overview"}
+    return (f'<div id="controls">{selects}</div>\n<h2 id="dashboard">Dashboard</h2>\n{claims}{overview}\n'
+            f'<div id="problem-view"><div class="plots">{plots}</div></div>\n'
             f'<script type="application/json" id="ocsuite-data">{script_json(data)}</script>\n'
             f"<script>{plotly_js()}</script>\n")
 

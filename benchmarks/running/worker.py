@@ -34,6 +34,7 @@ hard timeout kills the worker (``timeout``).
 
 from __future__ import annotations
 
+import gc
 import time
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -183,23 +184,38 @@ def run_repeats(cases: list[Case], instance: Instance, cache: Cache,
     if setup is not None:
         solver, data = setup.solver, setup.data
         reset = getattr(solver, "reset", None)  # optional: see ocsuite.backend.BuiltSolver
-        for k, row in enumerate(rows):
-            if k:
-                mark(k)
-            try:
-                if reset is not None:
-                    reset()
-                t = time.perf_counter()
-                results[k] = solver.solve(data)
-                done = time.perf_counter()
-                row.solve_time_s = done - t
-            except Exception as err:
-                if raise_errors:
-                    raise
-                done = time.perf_counter()
-                row.status, row.message = "error", _error_text(err)
-            spent[k] += done - last
-            last = done
+        split = callable(getattr(solver, "call", None)) and callable(getattr(solver, "result", None))
+        # the worker's own objects (modules, cached formulations and solvers) out of the
+        # collector's reach while it times: a collection during a solve then scans what the
+        # solve allocated, as in a lean script, not everything the worker holds (freeze and
+        # unfreeze move whole generations: no cost per object)
+        gc.freeze()
+        try:
+            for k, row in enumerate(rows):
+                if k:
+                    mark(k)
+                try:
+                    if reset is not None:
+                        reset()
+                    if split:
+                        t = time.perf_counter()
+                        raw = solver.call(data)
+                        done = time.perf_counter()
+                        results[k] = solver.result(raw)
+                    else:
+                        t = time.perf_counter()
+                        results[k] = solver.solve(data)
+                        done = time.perf_counter()
+                    row.solve_time_s = done - t
+                except Exception as err:
+                    if raise_errors:
+                        raise
+                    done = time.perf_counter()
+                    row.status, row.message = "error", _error_text(err)
+                spent[k] += done - last
+                last = done
+        finally:
+            gc.unfreeze()
     peak = memory.peak_rss_mib(peak_reset)
     for row in rows:
         row.peak_rss_mb = peak

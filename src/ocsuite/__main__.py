@@ -4,4 +4,5 @@ import sys
 
 from ocsuite.benchmarks.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":  # importing the module (a documentation tool inspecting the package) runs nothing
+    sys.exit(main())

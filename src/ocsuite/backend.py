@@ -100,7 +100,13 @@ class BuiltSolver(Protocol):
     ``reset()``, which the worker calls, untimed, before each timed solve. A solver that
     can log its iterations also has ``record(data) -> Convergence | None``: an untimed
     solve of the case by a second, identically configured solver that logs each
-    iteration, so that the solver the timed repeats use is never touched."""
+    iteration, so that the solver the timed repeats use is never touched.
+
+    A solver whose mapping onto :class:`SolveResult` costs time next to its solve (reading
+    CasADi's ``stats()``, converting the answer) may split ``solve`` into ``call(data)``,
+    the library's call alone, whose return value it hands to ``result(raw)``, the mapping.
+    The worker then times ``call`` only, as a user calling the library directly would time
+    it (``solve(data)`` stays ``result(call(data))`` for every other caller)."""
 
     def solve(self, data: Any) -> SolveResult: ...
 
