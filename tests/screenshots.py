@@ -43,7 +43,7 @@ def main() -> None:
     if args.site:
         args.out.mkdir(parents=True, exist_ok=True)
         for name, page in (("site-home.png", "index.html"), ("site-paper.png", "papers/zhou-cable-robot/index.html")):
-            screenshot(args.site / page, args.out / name)
+            screenshot((args.site / page).resolve(), args.out / name)
             print(args.out / name)
 
 

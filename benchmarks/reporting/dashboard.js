@@ -60,6 +60,7 @@
       if (figure) Plotly.react(div, copy(data), copy(figure.layout), CONFIG);
       else Plotly.purge(div);
     });
+    linkTrend();
     drawConvergence(figures.convergence, backend);
     document.querySelectorAll("[data-section-problem]").forEach(function (section) {
       section.hidden = section.getAttribute("data-section-problem") !== select.problem.value;
@@ -147,6 +148,18 @@
     if (select.settings.selectedIndex < 0) select.settings.selectedIndex = 0;
     if (select.backend.selectedIndex < 0) select.backend.selectedIndex = 0;
     draw();
+  }
+
+  // on the published nightly site every run's page sits beside this one as <run_id>.html:
+  // a click on a point of the trend opens that run's page (a page opened from a file has none)
+  function linkTrend() {
+    var trend = byId("plot-trend");
+    if (!trend || !trend.on || trend.__linked || !/^https?:$/.test(location.protocol)) return;
+    trend.on("plotly_click", function (event) {
+      var point = event.points && event.points[0];
+      if (point && point.customdata) location.href = encodeURIComponent(point.customdata) + ".html";
+    });
+    trend.__linked = true;
   }
 
   fill(select.problem, Object.keys(D.problems).sort(), "overview");

@@ -175,10 +175,12 @@ def trend_figure(history: pd.DataFrame, problem: str, settings: str) -> dict | N
                 for run, commit, dirty, started in zip(g["run_id"], g["git_commit"], g["git_dirty"], g["started_utc"])]
         x = [str(t)[:19].replace("T", " ") for t in g["started_utc"]]  # Plotly reads dates without a zone
         line = {"color": backend_colour(backend), "width": 1.5}
+        runs = [str(run) for run in g["run_id"]]  # a click opens that run's page of the published site (<run_id>.html)
         data.append(_trace(backend, type="scatter", mode="lines+markers", x=x, y=[_num(v * 1e3, 4) for v in g["shifted_geomean_s"]],
-                           hovertext=text, line=line, hovertemplate="%{hovertext}<br>%{y:.4g} ms<extra>%{fullData.name}</extra>"))
+                           hovertext=text, customdata=runs, line=line,
+                           hovertemplate="%{hovertext}<br>%{y:.4g} ms<extra>%{fullData.name}</extra>"))
         data.append(_trace(backend, type="scatter", mode="lines+markers", x=x, y=[_num(100 * v, 4) for v in g["success_rate"]],
-                           hovertext=text, line=line, yaxis="y2", showlegend=False,
+                           hovertext=text, customdata=runs, line=line, yaxis="y2", showlegend=False,
                            hovertemplate="%{hovertext}<br>%{y:.1f}% success<extra>%{fullData.name}</extra>"))
     return {"data": data, "layout": _layout(f"{problem}: trend across runs ({settings})", xaxis={"anchor": "y2"},
                                             yaxis={"type": "log", "domain": [0.42, 1], "title": {"text": "shifted geomean (ms)"}},
