@@ -94,6 +94,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--shard", metavar="K/N", help="run only the K-th of N slices of the case matrix (whole solver groups, balanced)")
     run.add_argument("--shard-costs", type=Path, metavar="RUN_DIR",
                      help="balance the --shard slices by the case times of this earlier run (default: case counts)")
+    run.add_argument("--no-report", action="store_true",
+                     help="write the rows and tables but not the report (a shard whose merge is reported; "
+                          "ocsuite report DIR writes it later)")
     run.add_argument("--in-process", action="store_true",
                      help="solve in this process, for debugging: no worker processes, no hard time limit, solver output on "
                           "the terminal, and the first exception a backend, smoother or model raises ends the run with "
@@ -170,10 +173,13 @@ def cmd_list(args: argparse.Namespace) -> int:
     for name, error in sorted(broken_problems().items()):
         print(f"  {name}: unavailable ({error})")
     print("backends:")
-    for name, backend in sorted(registry.backends().items()):
+    listed = sorted(registry.backends().items())
+    name_width = max((len(name) for name, _ in listed), default=0)
+    kinds_width = max((len(",".join(b.kinds)) for _, b in listed), default=0)
+    for name, backend in listed:
         hint = "" if backend.available() else backend.install_hint()
         state = "available" if backend.available() else f"not installed{f' ({hint})' if hint else ''}"
-        print(f"  {name:22s} kinds={','.join(backend.kinds):10s} {state}")
+        print(f"  {name:{name_width}s}  kinds={','.join(backend.kinds):{kinds_width}s}  {state}")
     for name, error in sorted(registry.broken_families().items()):
         print(f"  {name}: unavailable ({error})")
     print("smoothers:")
@@ -308,10 +314,12 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
                             bar.close()
                         handler.close()
             _append_history_when_complete(store)
-            from ocsuite.benchmarks.report import write_report
-
             info = store.run_info()
-            report = write_report(store.dir) if info.get("cases_done") else None
+            report = None
+            if info.get("cases_done") and not args.no_report:
+                from ocsuite.benchmarks.report import write_report
+
+                report = write_report(store.dir)
     except Interrupted as stop:
         return _interrupted(args, store, stop.signum)
     except WriteFailed as err:  # a full disk, no permission: the rows on disk stay valid
@@ -321,7 +329,9 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         return INCOMPLETE
     counts = ", ".join(f"{k} {v}" for k, v in sorted(stats.statuses.items())) or "nothing left to run"
     print(f"{store.dir}: {_count(stats.cases, 'case')} ({counts})")
-    if report is None:
+    if args.no_report:
+        print(f"report: not written (--no-report; ocsuite report {store.dir} writes it)")
+    elif report is None:
         print("report: none (no case has a row)")
     else:
         _print_outcome(report.parent, report)
@@ -580,8 +590,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    import pandas as pd
-
     from ocsuite.benchmarks.report import write_report
     from ocsuite.benchmarks.running.store import load_run
 

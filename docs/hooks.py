@@ -97,5 +97,6 @@ def on_config(config):
     return config
 
 
-def on_page_markdown(markdown: str, page, config, files) -> str:
+def on_page_markdown(markdown: str, **_) -> str:
+    """MkDocs passes the page, config and files too (by keyword); the markers need none of them."""
     return MARKER.sub(_expand, markdown)

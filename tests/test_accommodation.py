@@ -201,6 +201,7 @@ def test_damper_schedule_smoothed_with_ruckig(targets):
 
 
 # -- region and cones ----------------------------------------------------------------------------
+@pytest.mark.slow
 def test_region_is_the_parallelogram_of_fig_10():
     inst = load_instance_file(bundled_file("accommodation_region.toml"))[0]
     result = registry.get_backend("scipy-highs").build(ar.build(inst, "lp"), "default").solve(None)
@@ -221,6 +222,7 @@ def test_region_is_the_parallelogram_of_fig_10():
     assert not ar.family_region(np.array([0.1]), np.array([0.6]), gamma_range=(0.01, 12.0))[0]
 
 
+@pytest.mark.slow
 def test_cone_fraction_n2_is_two_over_pi_within_the_interval():
     estimate, low, high = ac.dominant_fraction_sample(2, 200_000, seed=1)
     assert low <= 2 / math.pi <= high and high - low < 0.01

@@ -214,6 +214,7 @@ def test_family_gamma_max_is_the_sharp_end_of_each_points_range():
     assert ar.family_gamma_max(np.array(0.1), np.array(0.6)) == pytest.approx(10.96, abs=0.01)
 
 
+@pytest.mark.slow
 def test_the_claims_table_carries_the_verdicts():
     frame = pd.concat([range_rows(), pd.DataFrame([region_row(family_gamma_max=8.5)])])
     table = claims_table(frame).frame.set_index("claim")["reproduced"]
@@ -364,6 +365,7 @@ def judged(key, frame, choice, alternative):
     return "-" if v.reproduced is None else ("yes" if v.reproduced else "no")
 
 
+@pytest.mark.slow
 def test_each_choice_has_one_default_and_it_gives_the_claims_verdict():
     frame = every_row()
     for key in CLAIMS:
@@ -395,6 +397,7 @@ def test_eq20_sensitivity_flips_where_the_choice_decides():
     assert judged("gp-eq20-implementable", pd.DataFrame([EQ20, worse]), "which answers", "the best") == "yes"
 
 
+@pytest.mark.slow
 def test_range_limited_sensitivity_flips_where_the_choice_decides():
     frame = range_rows()  # a_max = 6.35: relative error 5.2e-4, a residual but a small one
     assert judged("gp-sec5-range-limited", frame, "relative error that counts as positive", "1e-3") == "no"
@@ -433,6 +436,7 @@ def test_area_ratio_sensitivity_follows_the_interval_level(monkeypatch):
     assert judged("gp-sec41-area-ratio", EMPTY, "interval level", "95%") == "yes"
 
 
+@pytest.mark.slow
 @pytest.mark.usefixtures("cold_cache")
 def test_basis_count_sensitivity_follows_the_reconstruction_tolerance(monkeypatch):
     real = ac.basis_coefficients

@@ -189,6 +189,7 @@ def test_the_limits_are_options_of_run(capsys, tmp_path):
         assert plan_problem_files([str(big)], Selection(instances=["circle-36"], backends=["casadi-ipopt"])).cases
 
 
+@pytest.mark.slow
 def test_every_bundled_suite_plans_within_the_default_limits():
     from ocsuite.benchmarks.running.suite import SUITE_DIR, Selection, plan_suite
 

@@ -227,6 +227,7 @@ def test_planning_verification_metrics_are_unchanged(planning, name):
         close(check.metrics[key], before[key], rtol=1e-12, atol=1e-15)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("smoother", ["ruckig", "toppra"])
 def test_planning_motion_scores_are_unchanged(planning, robot, smoother):
     inst, formulation, x = planning["circle-36"]

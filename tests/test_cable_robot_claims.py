@@ -146,6 +146,7 @@ def test_rows_judged_more_loosely_do_not_count():
     assert CLAIMS["zhou-fig5-full-isotropic"].check(pd.DataFrame(loose)) is None
 
 
+@pytest.mark.slow
 def test_the_directional_cause_is_measured_on_the_model():
     cause = CLAIMS["zhou-sec3d-directional"].cause()
     assert "of the map's 108 pairs have no configuration within 1 deg" in cause

@@ -1,6 +1,7 @@
 """The claims table: a verdict follows the rule on the rows, and no rows means 'not run'."""
 
 import pandas as pd
+import pytest
 
 from ocsuite.benchmarks.reporting.claims import claims_table
 from ocsuite.problems import problems
@@ -34,12 +35,14 @@ def test_claims_without_rows_are_not_run():
     assert result["gp-sec41-area-ratio"] == "yes"
 
 
+@pytest.mark.slow
 def test_only_the_claims_of_the_problems_with_rows_are_judged():
     result, _ = verdicts(impulse_rows(1e-6))
     assert set(result) == {claim.key for claim in problems()["impulse_scheduling"].claims()}
     assert verdicts(impulse_rows(1e-6).iloc[0:0])[0] == {}
 
 
+@pytest.mark.slow
 def test_a_verdict_follows_its_rule():
     inside, _ = verdicts(impulse_rows(1.4e-6))  # half the dead zone is 1.5e-6
     outside, values = verdicts(impulse_rows(1.6e-6))
@@ -50,6 +53,7 @@ def test_a_verdict_follows_its_rule():
     assert inside["vd-fig7-limit-cycle"] == "not run"  # no pid-impulse row
 
 
+@pytest.mark.slow
 def test_a_claim_not_reproduced_gives_its_measured_cause():
     def notes(frame):
         return claims_table(frame).frame.set_index("claim")["note"].to_dict()
@@ -62,6 +66,7 @@ def test_a_claim_not_reproduced_gives_its_measured_cause():
     assert "x dead zone/2" in cause.split("experiment")[1]
 
 
+@pytest.mark.slow
 def test_every_cause_note_says_cause_only_with_its_experiment():
     """A note says "cause" only where an experiment removed the cause in a model variant and
     the claim then held; otherwise what was measured and "cause not established"."""

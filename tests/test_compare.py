@@ -8,6 +8,8 @@ import pytest
 
 from tests.conftest import run_cli
 
+pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: the full tier only
+
 CASES = ["--instance", "centre-max-stiffness-*", "--backend", "casadi-ipopt,casadi-sqpmethod",
          "--smoother", "none", "--repeats", "3"]
 
@@ -36,13 +38,16 @@ def test_a_run_against_itself_has_no_regression(runs):
 
 
 def test_a_slower_backend_is_reported_and_only_it(runs):
-    proc = run_cli("compare", str(runs["base"]), str(runs["slow"]))
+    # 5 ms: sqpmethod's solves of about 1 ms are not timed, so the machine's load between the
+    # two runs cannot make them a regression; Ipopt's 50 ms delay is far above it
+    proc = run_cli("compare", str(runs["base"]), str(runs["slow"]), "--min-time", "0.005")
     assert proc.returncode == 1
     regressions = failing(proc.stdout)
     assert len(regressions) == 2  # both centre instances, ipopt only
     assert all("casadi-ipopt" in line and "| time |" in line and "rank test p" in line for line in regressions)
     # the same comparison passes when time is not a failing check
-    relaxed = run_cli("compare", str(runs["base"]), str(runs["slow"]), "--fail-on", "success,objective,status,missing")
+    relaxed = run_cli("compare", str(runs["base"]), str(runs["slow"]), "--min-time", "0.005",
+                      "--fail-on", "success,objective,status,missing")
     assert relaxed.returncode == 0
 
 
@@ -138,7 +143,9 @@ def test_a_case_left_out_for_a_bad_line_is_missing_and_says_why(tmp_path, capsys
                                      "1 bad line, left out) |"]
     # the report of that run counts the line too
     assert main(["report", str(new), "--out", str(tmp_path / "report")]) == 0
-    assert capsys.readouterr().out.splitlines()[0].endswith("3 rows, 3 successful (100.0%); 1 bad line of rows.jsonl left out")
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0].endswith(": 3 rows; 1 bad line of rows.jsonl left out")
+    assert printed[1] == "3 of 3 attempted rows successful (100.0%)"
 
 
 @pytest.mark.parametrize("damage", ["cut", "empty", "not parquet"])

@@ -31,6 +31,10 @@ def _smoke_instance(problem: Problem):
     return instance
 
 
+SLOW_PAIRS = {("accommodation_region", "scipy-highs"), ("slider_planning", "casadi-sqpmethod-hpipm"),
+              ("impulse_scheduling", "optimal-schedule-cbc")}
+
+
 def _pairs():
     for name, problem in problems().items():
         instance = _smoke_instance(problem)
@@ -40,7 +44,10 @@ def _pairs():
                 continue
             formulation = next((f for f in formulations if problem.formulation_kinds(f) & set(backend.kinds)), None)
             if formulation is not None:
-                yield pytest.param(name, backend_name, formulation, id=f"{name}-{backend_name}-{formulation}")
+                # the slow ones (a sequence of dense or Python-loop NLP solves, the LP grid) are the full tier's only
+                slow = (name, backend_name) in SLOW_PAIRS or (name == "slider_planning" and formulation == "raw")
+                yield pytest.param(name, backend_name, formulation, id=f"{name}-{backend_name}-{formulation}",
+                                   marks=[pytest.mark.slow] if slow else [])
 
 
 @pytest.mark.parametrize("problem_name,backend_name,formulation", list(_pairs()))

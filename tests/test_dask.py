@@ -9,6 +9,8 @@ import pytest
 from tests.conftest import BUNDLED, REPO, run_cli
 from tests.test_run_directory import SLOW, interrupt, start
 
+pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: the full tier only
+
 # a slice of the nightly matrix that runs in seconds: a few instances of three problems
 NIGHTLY_SLICE = ["--suite", "nightly", "--problem", "inverse_accommodation,stiffness_shaping,impulse_scheduling",
                  "--instance", "paper-eq20,random-n3/seed=200,centre-max-stiffness-*,directional-centre-u0,paper-step",

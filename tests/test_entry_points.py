@@ -15,6 +15,8 @@ import pytest
 from ocsuite.problems.instances import read_toml
 from tests.conftest import REPO
 
+pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: the full tier only
+
 EXAMPLE = REPO / "examples" / "ocsuite-bryson-denham"
 EXAMPLE_FILE = EXAMPLE / "ocsuite_bryson_denham" / "bryson_denham.toml"
 
@@ -56,7 +58,11 @@ def test_the_example_package_is_listed_and_runs(example_path, tmp_path):
     assert listed.returncode == 0, listed.stderr
     assert "bryson_denham.toml: 2 instances" in listed.stdout
     assert "bryson_denham  ninth-N200  [transcription,shooting]" in listed.stdout
-    assert "example-ipopt          kinds=nlp,nlp-sequence,ocp available" in listed.stdout
+    # the columns line up whatever the longest name and kind list
+    line = next(x for x in listed.stdout.splitlines() if x.startswith("  example-ipopt "))
+    other = next(x for x in listed.stdout.splitlines() if x.startswith("  casadi-fatrop "))
+    assert line.split() == ["example-ipopt", "kinds=nlp,nlp-sequence,ocp", "available"]
+    assert line.index("kinds=") == other.index("kinds=") and line.index("available") == other.index("available")
     suite = tmp_path / "suite.toml"
     suite.write_text('name = "example"\n[[entry]]\nproblem_file = "bryson_denham.toml"\n'
                      'backends = ["casadi-ipopt", "example-ipopt"]\n')

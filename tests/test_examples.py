@@ -15,6 +15,8 @@ import pytest
 
 from tests.conftest import REPO
 
+pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: the full tier only
+
 BUNDLED_QP = REPO / "problems" / "accommodation" / "inverse_accommodation.toml"
 SMALL = ["--problem-file", str(BUNDLED_QP), "--instance", "paper-eq20", "--smoother", "none",
          "--backend", "scipy-lsq,qpsolvers-daqp,qpsolvers-clarabel"]
@@ -48,11 +50,11 @@ def clone(tmp_path_factory):
     runs = root / "results" / "runs"
     assert _ocsuite(root, "run", *SMALL, "--out", str(runs / "RUN_ID")).returncode == 0
     unfinished = runs / "20260101T000000Z-1a2b3c"
-    assert _ocsuite(root, "run", *SMALL, "--out", str(unfinished)).returncode == 0
+    assert _ocsuite(root, "run", *SMALL, "--no-report", "--out", str(unfinished)).returncode == 0
     rows = (unfinished / "rows.jsonl").read_text().splitlines(keepends=True)
     (unfinished / "rows.jsonl").write_text("".join(rows[:2]))
     for k in (1, 2, 3):
-        assert _ocsuite(root, "run", *SMALL, "--shard", f"{k}/3", "--out", str(root / f"shard-{k}")).returncode == 0
+        assert _ocsuite(root, "run", *SMALL, "--no-report", "--shard", f"{k}/3", "--out", str(root / f"shard-{k}")).returncode == 0
     (root / "my.toml").write_text(BUNDLED_QP.read_text())
     return root
 

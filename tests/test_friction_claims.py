@@ -109,6 +109,7 @@ def test_fig9_over_the_steps_needs_half_of_them(good, expected):
     assert verdict("vd-fig9-reactivation-steps", [dict(FIG9, instance="suite-tuned-step")]) == "not run"
 
 
+@pytest.mark.slow
 def test_a_reading_of_the_rule_is_a_sensitivity_row():
     row = dict(BASE, instance="paper-step", backend="limit-cycle-offset", metric_improvement_vs_pid_impulse=3.0)
     frame = pd.DataFrame([row])
@@ -117,6 +118,7 @@ def test_a_reading_of_the_rule_is_a_sensitivity_row():
     assert found["within [3, 5.33]"].reproduced and not found["at least 4"].reproduced
 
 
+@pytest.mark.slow
 def test_sensitivity_re_simulates_each_alternative_and_keeps_the_default():
     """On the model's paper step: the default alternative gives the claim's own verdict, and
     the full-width reading of the dead zone flips eq. 12 (the controller then switches off

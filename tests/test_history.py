@@ -16,6 +16,8 @@ from ocsuite.benchmarks.comparing.history import COLUMNS, changes, load_history,
 from ocsuite.errors import InputError
 from tests.conftest import run_cli
 
+pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: the full tier only
+
 
 @pytest.fixture(autouse=True)
 def _fresh_warnings(monkeypatch):
@@ -54,7 +56,9 @@ def test_complete_runs_append_and_the_report_draws_the_trend(tmp_path):
     assert "### Changes" in markdown and len(pd.read_csv(tmp_path / "report" / "tables" / "history-changes.csv")) == 0
     # the command prints a summary, not the Markdown
     summary = proc.stdout.splitlines()
-    assert len(summary) == 4 and summary[0].endswith("(suite tiny): 2 rows, 2 successful (100.0%)")
+    assert len(summary) == 6 and summary[0].endswith("(suite tiny): 2 rows")
+    assert summary[1] == "2 of 2 attempted rows successful (100.0%)"  # no failed row: no line of known limitations
+    summary = summary[:1] + summary[2:]
     claims = pd.read_csv(tmp_path / "report" / "tables" / "claims.csv", keep_default_na=False)
     paper = claims[claims["scope"] == "paper"]["reproduced"].value_counts()
     extensions = claims[claims["scope"] != "paper"]["reproduced"].value_counts()
@@ -62,8 +66,9 @@ def test_complete_runs_append_and_the_report_draws_the_trend(tmp_path):
     assert summary[1].startswith(f"paper claims: {paper.get('yes', 0)} yes, {paper.get('no', 0)} no, {paper.get('not run', 0)} not run; "
                                  "suite extensions (robustness ")
     assert summary[1].endswith(f"): {extensions.get('yes', 0)} yes, {extensions.get('no', 0)} no, {extensions.get('not run', 0)} not run")
-    assert summary[2] == f"report: {tmp_path / 'report' / 'report.md'}, {tmp_path / 'report' / 'report.html'}"
-    assert summary[3].startswith(f"tables: {tmp_path / 'report' / 'tables'}/ (") and "## " not in proc.stdout
+    assert summary[2] == f"report: {tmp_path / 'report' / 'report.md'}"
+    assert summary[3] == f"dashboard: {tmp_path / 'report' / 'report.html'}"
+    assert summary[4].startswith(f"tables: {tmp_path / 'report' / 'tables'}/ (") and "## " not in proc.stdout
     assert (tmp_path / "report" / "inverse_accommodation_trend.png").stat().st_size > 1000
     assert len(pd.read_csv(tmp_path / "report" / "tables" / "history-runs.csv")) == 2
     # the first run's report shows the history up to itself only

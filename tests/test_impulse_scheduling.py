@@ -26,6 +26,7 @@ def test_paper_parameters():
     assert (p.F_s, p.F_C, p.sigma_0, p.sigma_1, p.F_v, p.v_s, p.v_d, p.mass) == (2, 1, 4.5e5, 12000, 0.4, 0.001, 0.0004, 1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("width", [0.001, 0.0025, 0.006])
 def test_pulse_displacement_matches_radau(width):
     fast = friction.pulse_displacement(width, 3.0, settle_s=0.1)  # Radau restarts every sample: 0.1 s, not REST_S
@@ -163,6 +164,7 @@ def test_model_argument_errors():
         friction.LuGreParams(sigma_0=0.0)
 
 
+@pytest.mark.slow
 def test_offset_pulses_count_what_eq9_widened(tasks):
     """metric_offset_pulses equals the pulses the limit-cycle offset widened (counted inside
     its rule), and dead-zone-only differs from it exactly where eq. 9 acted."""

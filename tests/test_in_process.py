@@ -8,6 +8,8 @@ import pytest
 
 from tests.conftest import run_cli
 
+pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: the full tier only
+
 CHEAP = ["--problem-file", "inverse_accommodation.toml", "--instance", "random-n3/seed=200,paper-eq20",
          "--backend", "qpsolvers-daqp,scipy-lsq", "--smoother", "none,ruckig"]
 KEYS = ["case_id", "status", "verified", "success", "message"]

@@ -28,6 +28,8 @@ from ocsuite.errors import InputError, one_line
 from ocsuite.problems.instances import bundled_files, read_toml
 from tests.conftest import run_cli
 
+pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: the full tier only
+
 def fuzz(examples: int) -> settings:
     """An explicit number of examples, each within 30 s (the limits make them far quicker)."""
     return settings(max_examples=examples, deadline=timedelta(seconds=30),

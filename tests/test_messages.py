@@ -4,6 +4,7 @@ past it in the case's artifacts, which the message names."""
 import re
 
 import pandas as pd
+import pytest
 
 from ocsuite.benchmarks.running.records import MESSAGE_LIMIT
 from ocsuite.benchmarks.running.worker import _error_text
@@ -18,6 +19,7 @@ def test_an_exceptions_whole_text_follows_its_summary():
     assert _error_text(RuntimeError(nested)) == f"RuntimeError: Uncaught error in Bonmin\nRuntimeError: {nested}"
 
 
+@pytest.mark.slow
 def test_a_multiline_failure_is_kept_whole(tmp_path):
     out = tmp_path / "run"
     proc = run_cli("run", "--problem-file", str(BUNDLED), "--instance", "centre-max-stiffness-full", "--smoother", "none",

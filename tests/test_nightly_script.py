@@ -1,5 +1,6 @@
 """.ci/nightly, the script the scheduled workflow calls: run, compare, report, exit status."""
 
+import pytest
 import json
 import os
 import subprocess
@@ -10,7 +11,13 @@ import pandas as pd
 from tests.conftest import REPO
 from tests.test_history import synthetic_history
 
+pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: the full tier only
+
 SCRIPT = REPO / ".ci" / "nightly"
+# one instance and one backend of every problem: the script's steps, not the suite, are tested here
+# (tests/test_smoke.py runs the whole smoke suite)
+EVERY_PROBLEM = ["smoke", "--instance", "centre-max-stiffness-full,paper-eq20,planar-coarse,paper-step,circle-36",
+                 "--backend", "casadi-ipopt,qpsolvers-daqp,scipy-highs,pid-impulse", "--smoother", "none"]
 FEW = ["smoke", "--problem", "stiffness_shaping", "--instance", "centre-max-stiffness-*",
        "--backend", "casadi-ipopt", "--smoother", "none"]
 
@@ -21,11 +28,11 @@ def nightly(args, out, baseline="", fail_on="", plugins=""):
     return subprocess.run(["bash", str(SCRIPT), *args], env=env, capture_output=True, text=True, timeout=600)
 
 
-def test_the_script_runs_the_smoke_suite(tmp_path):
+def test_the_script_runs_a_suite_and_reports(tmp_path):
     out = tmp_path / "runs" / "smoke"
     out.parent.mkdir()
     synthetic_history(step=("mid", 7, 2.0)).to_csv(out.parent / "history.csv", index=False)  # the store's history
-    proc = nightly(["smoke"], out)
+    proc = nightly(EVERY_PROBLEM, out)
     assert proc.returncode == 0, proc.stderr[-3000:]
     frame = pd.read_parquet(out / "results.parquet")
     assert len(frame) == len(json.loads((out / "cases.json").read_text())["cases"])

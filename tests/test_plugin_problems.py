@@ -13,6 +13,8 @@ import pytest
 
 from tests.conftest import REPO
 
+pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: the full tier only
+
 PLUGIN = REPO / "tests" / "plugin_problem"
 
 

@@ -2,12 +2,15 @@
 [0, 1], no curve ever falls as tau grows, and the share at tau = 1 is each backend's share
 of wins, so the backend that wins most cases leads there."""
 
+import pytest
 import numpy as np
 import pandas as pd
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ocsuite.benchmarks.reporting.aggregates import performance_profiles
+
+pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: the full tier only
 
 TAUS = np.logspace(0, 3, 31)
 BACKENDS = ["a", "b", "c", "d"]

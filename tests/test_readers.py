@@ -164,6 +164,7 @@ json_values = st.recursive(st.none() | st.booleans() | st.integers() | st.floats
 RUN_KEYS = st.sampled_from(sorted(readers.RUN_INFO_TYPES) + ["schema_version"])
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(changes=st.dictionaries(RUN_KEYS, json_values, max_size=4))
 def test_any_run_json_is_read_or_refused_in_one_line(tmp_path_factory, changes):
@@ -281,6 +282,7 @@ def test_a_bad_results_parquet_is_refused_in_one_line(tmp_path, name):
     one_line_about(err.value, path)
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(data=st.data())
 def test_any_damage_to_results_parquet_is_read_or_refused_in_one_line(tmp_path_factory, data):
@@ -497,6 +499,7 @@ TMPFS_SCRIPT = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_a_full_tmpfs_stops_the_store_at_its_first_failed_write(tmp_path):
     """A real full disk: a 256 KiB tmpfs in a mount namespace of its own (skipped where none can be made)."""
     if shutil.which("unshare") is None:

@@ -14,6 +14,8 @@ import pytest
 
 from tests.conftest import REPO, run_cli
 
+pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: the full tier only
+
 # one case or a few of every problem, with arrays for the figures
 CASES = [
     ["--problem", "stiffness_shaping", "--instance", "centre-max-stiffness-*", "--backend", "casadi-ipopt,casadi-sqpmethod",
@@ -41,8 +43,9 @@ def run_dir(tmp_path_factory):
     shards = []
     for index, selection in enumerate(CASES):
         out = root / f"part{index}"
-        proc = run_cli("run", "--suite", str(suite), *selection, "--out", str(out))
+        proc = run_cli("run", "--suite", str(suite), *selection, "--out", str(out), "--no-report")
         assert proc.returncode == 0, proc.stderr
+        assert not (out / "report.md").exists() and "report: not written (--no-report" in proc.stdout
         shards.append(str(out))
     merged = root / "run"
     proc = run_cli("merge", str(merged), *shards)

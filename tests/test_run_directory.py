@@ -48,6 +48,7 @@ def planned(directory) -> set[str]:
     return {c["case_id"] for c in json.loads((directory / "cases.json").read_text())["cases"]}
 
 
+@pytest.mark.slow
 def test_a_second_writer_is_refused_in_one_line_naming_the_first(tmp_path):
     out = tmp_path / "run"
     first = start(*SLOW, "--out", str(out))
@@ -85,6 +86,7 @@ def test_a_lock_left_by_a_killed_process_is_taken_over(tmp_path):
     assert not (tmp_path / "run.lock").exists()
 
 
+@pytest.mark.slow
 def test_resume_keeps_every_valid_row_and_quarantines_the_bad_lines(tmp_path):
     out = tmp_path / "run"
     args = ["run", "--problem-file", str(BUNDLED), "--instance", "grid-max-stiffness/*y=-*", "--backend",
@@ -143,6 +145,7 @@ def interrupt(proc: subprocess.Popen, out, after_rows: int, signum: int, code: i
     return command[1:]
 
 
+@pytest.mark.slow
 def test_an_interrupted_run_keeps_its_rows_and_says_how_to_finish(tmp_path):
     out = tmp_path / "run"
     command = interrupt(start(*SLOW, "--out", str(out)), out, 2, signal.SIGINT, 130)

@@ -1,5 +1,6 @@
 """Crash isolation, hard timeouts, kill and resume, the stored run."""
 
+import pytest
 import dataclasses
 import json
 import os
@@ -18,6 +19,8 @@ from ocsuite.problems.instances import bundled_file, load_instance_file
 from ocsuite.backend import STATUSES
 from tests import plugin_backends
 from tests.conftest import BUNDLED, REPO, run_cli
+
+pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: the full tier only
 
 PLUGINS = "tests.plugin_backends"
 
@@ -139,7 +142,7 @@ def test_shards_merge_into_the_unsharded_run(tmp_path):
     """Shards hold whole solver groups: the merge has the full run's rows, builds and
     answers, even for qpOASES, which hot-starts from one solve to the next."""
     args = ["run", "--suite", "smoke", "--problem", "stiffness_shaping",
-            "--backend", "casadi-sqpmethod,casadi-ipopt", "--smoother", "none"]
+            "--backend", "casadi-sqpmethod,casadi-ipopt", "--smoother", "none", "--no-report"]
     whole = run_cli(*args, "--out", str(tmp_path / "whole"))
     first = run_cli(*args, "--shard", "1/2", "--out", str(tmp_path / "s1"))
     second = run_cli(*args, "--shard", "2/2", "--out", str(tmp_path / "s2"))

@@ -48,6 +48,7 @@ def test_failed_rows_and_a_single_size_give_no_slope():
     assert scaling_blocks(frame.drop(columns="size")) == []  # a run from before sizes were recorded
 
 
+@pytest.mark.slow
 def test_the_scaling_suite_is_bundled_and_not_the_default():
     listed = subprocess.run([sys.executable, "-m", "ocsuite", "list", "--suites"], capture_output=True, text=True, timeout=300)
     assert listed.returncode == 0, listed.stderr
@@ -55,6 +56,7 @@ def test_the_scaling_suite_is_bundled_and_not_the_default():
     assert "Cost against problem size" in line and int(line.split()[1]) > 100
 
 
+@pytest.mark.slow
 def test_rows_record_the_problem_size_and_the_formulation_counts(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.run([sys.executable, "-m", "ocsuite", "run", "--problem-file", "inverse_accommodation.toml",

@@ -34,6 +34,7 @@ def test_tunable_backends_tighten_high_accuracy():
             assert backend.options("high_accuracy") != backend.options("default"), name
 
 
+@pytest.mark.slow
 def test_osqp_repeats_start_from_one_state(tmp_path):
     """OSQP solves cold: every repeat of a case takes the same iterations and gets the same verdict."""
     out = tmp_path / "run"

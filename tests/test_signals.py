@@ -12,6 +12,8 @@ import pytest
 from tests.conftest import REPO, run_cli
 from tests.test_run_directory import ENV, PLUGINS, SLOW, case_ids, planned, wait_for_rows
 
+pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: the full tier only
+
 PLAN = """problem = "impulse_scheduling"
 [defaults]
 plant = { F_s = 2.0, F_C = 1.0, sigma_0 = 4.5e5, sigma_1 = 12000.0, F_v = 0.4, v_s = 0.001, v_d = 0.0004, mass = 1.0 }

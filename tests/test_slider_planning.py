@@ -42,6 +42,7 @@ def test_circle_starts_at_minus_60_and_runs_counter_clockwise(plans):
     assert sp.time_step(plans["circle-360"]) == pytest.approx(0.1)
 
 
+@pytest.mark.slow
 def test_raw_jumps_limited_formulations_keep_the_step_limit(circle):
     inst, results = circle
     limit = inst.data["limits"]["max_velocity_mm_s"] * sp.time_step(inst)
@@ -57,6 +58,7 @@ def test_raw_jumps_limited_formulations_keep_the_step_limit(circle):
     assert results["transcription"][1].metrics["acceleration_limit_ratio"] <= 1.0 + 1e-6
 
 
+@pytest.mark.slow
 def test_rate_limits_cost_little_stiffness(circle):
     _, results = circle
     raw = results["raw"][1].metrics["mean_max_stiffness_index"]
@@ -64,6 +66,7 @@ def test_rate_limits_cost_little_stiffness(circle):
         assert results[formulation][1].metrics["mean_max_stiffness_index"] >= 0.95 * raw
 
 
+@pytest.mark.slow
 def test_toppra_keeps_limits_and_the_circle(circle):
     inst, results = circle
     result, _ = results["rate-limited"]
@@ -80,6 +83,7 @@ def test_toppra_keeps_limits_and_the_circle(circle):
     assert np.allclose(np.diff(trajectory.t)[:-1], 1.0 / inst.data["sample_rate_hz"])
 
 
+@pytest.mark.slow
 def test_ruckig_follows_the_waypoints_jerk_limited(circle):
     inst, results = circle
     result, _ = results["rate-limited"]
@@ -147,6 +151,7 @@ def test_fatrop_detects_one_stage_per_path_point(plans):
     assert list(stats["ng"]) == [5] * 36
 
 
+@pytest.mark.slow
 def test_unreachable_points_are_counted_not_fatal(plans):
     base = plans["circle-36"]
     wide = dataclasses.replace(base, data={**base.data, "path": {**base.data["path"], "radius_mm": 200.0}})

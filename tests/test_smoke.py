@@ -8,6 +8,8 @@ from ocsuite.problems import problem_names
 from ocsuite.backend import STATUSES
 from tests.conftest import run_cli
 
+pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: the full tier only
+
 
 def test_smoke_suite_runs_and_reports(tmp_path):
     out = tmp_path / "smoke"

@@ -32,6 +32,7 @@ def _coarse_region(problem):
 SELECTION = {"accommodation_region": _coarse_region, "slider_planning": lambda _: ["circle-36"]}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(problems()))
 def test_every_registered_problem_passes(name):
     problem = problems()[name]

@@ -20,6 +20,7 @@ from tests.conftest import BUNDLED, run_cli
 PLUGINS = "tests.plugin_backends"
 
 
+@pytest.mark.slow
 def test_a_solve_that_would_run_for_minutes_stops_at_its_own_time_limit(tmp_path):
     """test-endless-ipopt iterates for minutes unless stopped; with a 4 s timeout the worker
     gives Ipopt max_wall_time = 0.45 (4 s - setup), Ipopt stops itself, and the rows say

@@ -305,6 +305,7 @@ def test_a_sigint_during_a_solve_is_the_processs_not_unos(disposition, threads, 
         assert int(iterations) > 10  # the solve ran for over 0.1 s and was not cut short
 
 
+@pytest.mark.slow
 def test_a_bundled_case_end_to_end_through_the_command_line(tmp_path):
     """Both presets on the max-stiffness point of eq. 10, as a run: verified rows, Uno's own
     iteration counts and times, and unopy's version in run.json."""
