@@ -18,8 +18,23 @@ def run_cli(*args: str, plugins: str = "", cwd: Path | None = None, timeout: flo
 
 @pytest.fixture(autouse=True, scope="session")
 def _own_cache(tmp_path_factory):
-    """The suite's own disk cache (``ocsuite.cache``): nothing read from the user's."""
-    os.environ["OCSUITE_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
+    """The suite's own disk cache (``ocsuite.cache``): nothing read from the user's; one for
+    all the pytest-xdist workers of a run (the cache writes atomically), so a figure or a
+    model fact is computed once per test run, not once per worker."""
+    base = tmp_path_factory.getbasetemp()
+    root = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    (root / "ocsuite-cache").mkdir(exist_ok=True)
+    os.environ["OCSUITE_CACHE_DIR"] = str(root / "ocsuite-cache")
+
+
+def pytest_collection_modifyitems(items):
+    """The files marked slow as a whole first: pytest-xdist hands out files in this order,
+    so the long ones start at once and the short ones fill the gaps, not the other way round."""
+    def whole_file_slow(item) -> bool:
+        marks = getattr(item.module, "pytestmark", [])
+        return any(mark.name == "slow" for mark in (marks if isinstance(marks, list) else [marks]))
+
+    items.sort(key=lambda item: not whole_file_slow(item))
 
 
 @pytest.fixture(scope="module")

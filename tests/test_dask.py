@@ -30,14 +30,14 @@ def _rows(directory):
 @pytest.fixture(scope="module")
 def local_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("local") / "run"
-    proc = run_cli("run", *NIGHTLY_SLICE, "--out", str(out))
+    proc = run_cli("run", *NIGHTLY_SLICE, "--no-report", "--out", str(out))
     assert proc.returncode == 0, proc.stderr
     return out
 
 
 def test_local_cluster_gives_the_rows_of_the_local_executor(local_run, tmp_path):
     out = tmp_path / "dask"
-    proc = run_cli("run", *NIGHTLY_SLICE, "--executor", "dask-local", "--jobs", "2", "--out", str(out))
+    proc = run_cli("run", *NIGHTLY_SLICE, "--no-report", "--executor", "dask-local", "--jobs", "2", "--out", str(out))
     assert proc.returncode == 0, proc.stderr
     local, dask = _rows(local_run), _rows(out)
     assert len(local) > 15 and set(local) == set(dask)

@@ -40,10 +40,10 @@ def test_complete_runs_append_and_the_report_draws_the_trend(tmp_path):
     suite.write_text(SUITE)
     store = tmp_path / "store"
     for name in ("first", "second"):
-        proc = run_cli("run", "--suite", str(suite), "--out", str(store / name))
+        proc = run_cli("run", "--suite", str(suite), "--out", str(store / name), "--no-report")
         assert proc.returncode == 0, proc.stderr
     # a filtered run is not the suite: it leaves the history alone
-    proc = run_cli("run", "--suite", str(suite), "--backend", "qpsolvers-daqp", "--out", str(store / "filtered"))
+    proc = run_cli("run", "--suite", str(suite), "--backend", "qpsolvers-daqp", "--out", str(store / "filtered"), "--no-report")
     assert proc.returncode == 0, proc.stderr
     history = pd.read_csv(store / "history.csv")
     assert history["run_id"].nunique() == 2

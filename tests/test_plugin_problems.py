@@ -110,7 +110,12 @@ def test_a_report_without_claims_says_so(plugin_path, tmp_path):
     assert proc.returncode == 0, proc.stderr
     report = _cli(plugin_path, "report", str(tmp_path / "run"), cwd=tmp_path)
     assert report.returncode == 0, report.stderr
-    assert report.stdout.splitlines()[1] == "no claims for the problems of this run"
+    printed = report.stdout.splitlines()
+    assert printed[1] == "0 of 1 attempted rows successful (0.0%)"
+    # the failed row is no known limitation (no bundled one covers a plugin's problem)
+    assert printed[2] == ("0 of the 1 failed rows are known limitations, each with its cause; 1 not triaged: "
+                          "the report's \"Known limitations\", tables/known-limitations.csv")
+    assert printed[3] == "no claims for the problems of this run"
     markdown = (tmp_path / "run" / "report.md").read_text()
     assert "No claims for the problems of this run." in markdown and not (tmp_path / "run" / "tables" / "claims.csv").exists()
     # no bundled limitation covers a plugin's rows; the evidence quotes the message's first line

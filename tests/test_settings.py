@@ -39,7 +39,7 @@ def test_osqp_repeats_start_from_one_state(tmp_path):
     """OSQP solves cold: every repeat of a case takes the same iterations and gets the same verdict."""
     out = tmp_path / "run"
     proc = run_cli("run", "--problem", "inverse_accommodation", "--backend", "osqp", "--repeats", "3",
-                   "--smoother", "none", "--out", str(out))
+                   "--smoother", "none", "--no-report", "--out", str(out))
     assert proc.returncode == 0, proc.stderr
     frame = pd.read_parquet(out / "results.parquet")
     assert len(frame) >= 27 and not frame["warm_start"].any()

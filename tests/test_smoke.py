@@ -13,7 +13,7 @@ pytestmark = pytest.mark.slow  # subprocess runs of whole suites or many cases: 
 
 def test_smoke_suite_runs_and_reports(tmp_path):
     out = tmp_path / "smoke"
-    proc = run_cli("run", "--suite", "smoke", "--jobs", "2", "--out", str(out))
+    proc = run_cli("run", "--suite", "smoke", "--jobs", "2", "--no-report", "--out", str(out))  # reported twice below
     assert proc.returncode == 0, proc.stderr
     frame = pd.read_parquet(out / "results.parquet")
     assert frame["status"].isin(STATUSES).all()
