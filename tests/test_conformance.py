@@ -28,6 +28,11 @@ def _smoke_instance(problem: Problem):
         # the integer-program schedules solve one program a period (about 0.6 s each)
         period = instance.data["controller"]["impulse_period_s"]
         instance = dataclasses.replace(instance, data={**instance.data, "horizon_s": 5 * period})
+    if instance.data.get("point_count", 0) > 12 and "duration_s" in instance.data:
+        # a path of 12 points at the same time step: a sequence of per-point NLPs, one a
+        # point, costs a third of the 36-point circle's (trust-constr: 18 s there)
+        step = instance.data["duration_s"] / instance.data["point_count"]
+        instance = dataclasses.replace(instance, data={**instance.data, "point_count": 12, "duration_s": 12 * step})
     return instance
 
 

@@ -7,6 +7,7 @@ import os
 import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pandas as pd
@@ -40,13 +41,16 @@ def _smoke_with_convergence(directory: Path) -> Path:
 def run_dir(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     suite = _smoke_with_convergence(root)
-    shards = []
-    for index, selection in enumerate(CASES):
-        out = root / f"part{index}"
-        proc = run_cli("run", "--suite", str(suite), *selection, "--out", str(out), "--no-report")
-        assert proc.returncode == 0, proc.stderr
-        assert not (out / "report.md").exists() and "report: not written (--no-report" in proc.stdout
-        shards.append(str(out))
+    shards = [root / f"part{index}" for index in range(len(CASES))]
+    env = {**os.environ, "PYTHONPATH": str(REPO), "OCSUITE_PLUGINS": ""}
+    running = [subprocess.Popen([sys.executable, "-m", "ocsuite", "run", "--suite", str(suite), *selection, "--out", str(out),
+                                 "--no-report"], cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+               for selection, out in zip(CASES, shards)]  # side by side: their rows, not their times, are tested
+    for proc, out in zip(running, shards):
+        stdout, stderr = proc.communicate(timeout=600)
+        assert proc.returncode == 0, stderr
+        assert not (out / "report.md").exists() and "report: not written (--no-report" in stdout
+    shards = [str(out) for out in shards]
     merged = root / "run"
     proc = run_cli("merge", str(merged), *shards)
     assert proc.returncode == 0, proc.stderr
