@@ -34,7 +34,15 @@ def pytest_collection_modifyitems(items):
         marks = getattr(item.module, "pytestmark", [])
         return any(mark.name == "slow" for mark in (marks if isinstance(marks, list) else [marks]))
 
-    items.sort(key=lambda item: not whole_file_slow(item))
+    def cost(item) -> tuple:
+        name = item.path.name
+        return (name not in LONGEST, LONGEST.index(name) if name in LONGEST else 0, not whole_file_slow(item))
+
+    items.sort(key=cost)
+
+
+# the files that take longest (pytest --durations): first, one to a worker
+LONGEST = ["test_report.py", "test_smoke.py", "test_committed_results.py"]
 
 
 @pytest.fixture(scope="module")

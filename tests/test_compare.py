@@ -19,7 +19,7 @@ def runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     made = {}
     for label, plugin in (("base", ""), ("slow", "tests.plugin_slow_ipopt"), ("wrong", "tests.plugin_wrong_ipopt")):
-        proc = run_cli("run", *CASES, "--out", str(root / label), plugins=plugin)
+        proc = run_cli("run", *CASES, "--no-report", "--out", str(root / label), plugins=plugin)
         assert proc.returncode == 0, proc.stderr
         made[label] = root / label
     return made
@@ -105,7 +105,7 @@ def test_a_changed_formulation_is_not_a_regression(runs, tmp_path):
 
 
 def test_time_without_repeats_is_not_tested(tmp_path):
-    one = ["run", *CASES[:-2], "--repeats", "1"]
+    one = ["run", *CASES[:-2], "--repeats", "1", "--no-report"]
     assert run_cli(*one, "--out", str(tmp_path / "base")).returncode == 0
     assert run_cli(*one, "--out", str(tmp_path / "slow"), plugins="tests.plugin_slow_ipopt").returncode == 0
     proc = run_cli("compare", str(tmp_path / "base"), str(tmp_path / "slow"))

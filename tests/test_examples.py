@@ -93,7 +93,7 @@ HOW = {
     "ocsuite history --history results/history.csv": _runs,
     "ocsuite history --history results/history.csv --since c47a34e": _runs,
 }
-# run by tests/test_report.py::test_committed_results_match_the_committed_baseline, which
+# run by tests/test_committed_results.py::test_committed_results_match_the_committed_baseline, which
 # also checks that what it writes is what is committed
 ELSEWHERE = {"ocsuite report results/baseline --out results/"}
 

@@ -172,7 +172,7 @@ def test_shards_merge_into_the_unsharded_run(tmp_path):
 
 def test_merge_refuses_an_unfinished_shard(tmp_path):
     args = ["run", "--problem-file", str(BUNDLED), "--instance", "grid-max-stiffness/x=0*",
-            "--backend", "casadi-ipopt,casadi-sqpmethod", "--smoother", "none"]
+            "--backend", "casadi-ipopt,casadi-sqpmethod", "--smoother", "none", "--no-report"]
     for k in (1, 2):
         assert run_cli(*args, "--shard", f"{k}/2", "--out", str(tmp_path / f"s{k}")).returncode == 0
     rows = tmp_path / "s2" / "rows.jsonl"

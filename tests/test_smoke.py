@@ -32,11 +32,10 @@ def test_smoke_suite_runs_and_reports(tmp_path):
     assert planned["artifact"].notna().all()
     assert frame.loc[frame.smoother == "none", "smooth_time_s"].eq(0).all()
 
+    # once: that the same run gives byte-identical reports is tests/test_report.py's
     first = run_cli("report", str(out), "--out", str(tmp_path / "a"))
-    second = run_cli("report", str(out), "--out", str(tmp_path / "b"))
-    assert first.returncode == second.returncode == 0
+    assert first.returncode == 0, first.stderr
     text = (tmp_path / "a" / "report.md").read_text()
-    assert text == (tmp_path / "b" / "report.md").read_text()
     assert "## stiffness_shaping" in text and "| casadi-ipopt | default |" in text
     assert "![circle-36: slider trajectories](slider_planning_circle-36_sliders.png)" in text
     assert (tmp_path / "a" / "slider_planning_circle-36_sliders.png").stat().st_size > 1000
