@@ -5,7 +5,7 @@ import re
 
 import pandas as pd
 
-from ocsuite.benchmarks.reporting import overview, summary
+from ocsuite.benchmarks.reporting import limitations, overview, summary
 
 
 def _rows(problem, backend, settings, outcomes, time_s, status="optimal"):
@@ -55,7 +55,7 @@ def test_summary_names_false_successes_and_counts_known_limitations(monkeypatch)
                                           "1 not attempted (skipped 1)")
     known = ({"id": "k", "problems": ["p2"], "backends": ["slow"], "cause": "solver", "explanation": "x",
               "evidence": "y"},)
-    monkeypatch.setattr(summary, "known_limitations", lambda _names: known)
+    monkeypatch.setattr(limitations, "known_limitations", lambda _names: known)
     assert summary.limitations_line(rows) == ("1 of the 2 failed rows are known limitations, each with its cause; "
                                               "1 not triaged: the report's \"Known limitations\", tables/known-limitations.csv")
     assert summary.limitations_line(rows[rows["backend"] == "fast"]) is None

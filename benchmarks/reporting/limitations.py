@@ -106,3 +106,16 @@ def limitations_frame(frame: pd.DataFrame, limitations: tuple[dict, ...] | None 
 def limitations_table(frame: pd.DataFrame) -> document.Table:
     table = limitations_frame(frame)
     return document.table("known-limitations", list(table.columns), table.astype(str).values.tolist())
+
+
+def limitation_counts(frame: pd.DataFrame) -> pd.DataFrame:
+    """Per problem: the failed rows (attempted, not successful), those a known limitation
+    covers, and those none covers (not triaged)."""
+    limitations = known_limitations(set(frame["problem"]))
+    failed = frame[~frame["status"].isin(NOT_ATTEMPTED) & ~frame["success"].astype(bool)]
+    out = []
+    for problem, g in failed.groupby("problem", sort=True):
+        keys = g[["problem", "backend", "settings", "instance", "formulation", "status"]]
+        known = sum(covering(row, limitations) is not None for row in keys.itertuples())
+        out.append({"problem": problem, "failed": len(g), "known limitations": known, "not triaged": len(g) - known})
+    return pd.DataFrame(out, columns=["problem", "failed", "known limitations", "not triaged"])

@@ -14,7 +14,7 @@ import pandas as pd
 
 from ocsuite.backend import SUCCESS_STATUSES
 from ocsuite.benchmarks.reporting.aggregates import NOT_ATTEMPTED, charged_times, shifted_geometric_mean
-from ocsuite.benchmarks.reporting.limitations import covering, known_limitations
+from ocsuite.benchmarks.reporting.limitations import limitation_counts
 
 SCOPES = ("paper", "robustness", "mechanism")
 VERDICTS = ("yes", "no", "not run")
@@ -46,19 +46,6 @@ def claims_by_scope(claims: pd.DataFrame) -> pd.DataFrame:
     counts = counts.reindex(columns=list(VERDICTS), fill_value=0).reset_index()
     counts["scope"] = pd.Categorical(counts["scope"], SCOPES, ordered=True)
     return counts.sort_values(["problem", "scope"]).astype({"scope": str}).reset_index(drop=True)
-
-
-def limitation_counts(frame: pd.DataFrame) -> pd.DataFrame:
-    """Per problem: the failed rows (attempted, not successful), those a known limitation
-    covers, and those none covers (not triaged)."""
-    limitations = known_limitations(set(frame["problem"]))
-    failed = frame[~frame["status"].isin(NOT_ATTEMPTED) & ~frame["success"].astype(bool)]
-    out = []
-    for problem, g in failed.groupby("problem", sort=True):
-        keys = g[["problem", "backend", "settings", "instance", "formulation", "status"]]
-        known = sum(covering(row, limitations) is not None for row in keys.itertuples())
-        out.append({"problem": problem, "failed": len(g), "known limitations": known, "not triaged": len(g) - known})
-    return pd.DataFrame(out, columns=["problem", "failed", "known limitations", "not triaged"])
 
 
 def _link(problem: str, settings: str, backend: str | None = None) -> str:

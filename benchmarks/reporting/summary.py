@@ -8,7 +8,7 @@ import pandas as pd
 
 from ocsuite.backend import SUCCESS_STATUSES
 from ocsuite.benchmarks.reporting.aggregates import NOT_ATTEMPTED
-from ocsuite.benchmarks.reporting.limitations import covering, known_limitations
+from ocsuite.benchmarks.reporting.limitations import limitation_counts
 
 
 def _plural(n: int, noun: str) -> str:
@@ -44,14 +44,12 @@ def success_line(frame: pd.DataFrame) -> str:
 def limitations_line(frame: pd.DataFrame) -> str | None:
     """How many failed rows (attempted, not successful) a known limitation covers, where
     their causes are; None for a run without failed rows."""
-    failed = frame[~frame["status"].isin(NOT_ATTEMPTED) & ~frame["success"].astype(bool)]
-    if failed.empty:
+    counts = limitation_counts(frame)
+    if counts.empty:
         return None
-    limitations = known_limitations(set(frame["problem"]))
-    keys = failed[["problem", "backend", "settings", "instance", "formulation", "status"]]
-    known = sum(covering(row, limitations) is not None for row in keys.itertuples())
+    failed, known = int(counts["failed"].sum()), int(counts["known limitations"].sum())
     where = "the report's \"Known limitations\", tables/known-limitations.csv"
-    if known == len(failed):
-        return f"all {len(failed)} failed rows are known limitations, each with its cause: {where}"
-    triaged = f"{known} of the {len(failed)} failed rows are known limitations, each with its cause"
-    return f"{triaged}; {len(failed) - known} not triaged: {where}"
+    if known == failed:
+        return f"all {failed} failed rows are known limitations, each with its cause: {where}"
+    triaged = f"{known} of the {failed} failed rows are known limitations, each with its cause"
+    return f"{triaged}; {failed - known} not triaged: {where}"
